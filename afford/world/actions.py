@@ -1,0 +1,142 @@
+"""The four closed-loop actions (DESIGN.md, "Actions"), run by the physics until they terminate.
+
+Each action observes the world through the camera only, is bounded by a timeout, and computes
+its own outcome from what it observed (never from learned classifiers):
+
+=======  =====================================================  ==================================
+action   controller                                             outcome = success when
+=======  =====================================================  ==================================
+find     rotate in place (counter-clockwise) until the closest  an object is visible at the end
+         visible object is one that was not the closest one
+         at the start, at most 360 deg
+goto     drive to the closest visible object, re-acquired by    the target is within
+         id each tick; stop within ``goto_stop_distance``;      ``goto_stop_distance`` at the end
+         give up on timeout or when the target is lost
+pick     hold still ``pick_duration``; grasp the closest        the robot holds an object at the
+         visible object iff gripper empty, size <= max_size,    end (no-op when already holding)
+         distance <= reach
+drop     hold still ``drop_duration``; put the held object      always
+         down in front of the robot
+=======  =====================================================  ==================================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from afford.types import ACTIONS
+from afford.world.arena import World
+
+#: Control ticks the goto target may be out of view before goto gives up (occlusion flicker).
+GOTO_LOST_GRACE_TICKS = 3
+
+
+@dataclass
+class ActionResult:
+    action: str
+    outcome: str  # "success" | "failure"
+    degree: float  # in [0, 1]
+    t_start: float
+    t_end: float
+    picked: int | None = None  # id of the object grasped by this action
+    dropped: int | None = None  # id of the object put down by this action
+    trace: list[tuple[float, float, float, float]] = field(default_factory=list)
+
+
+def _find(world: World) -> tuple[str, float]:
+    cfg = world.cfg
+    seen = world.camera()
+    start_id = seen[0].id if seen else None
+    w = cfg.robot.max_turn_rate
+    turned = 0.0
+    t0 = world.t
+    while turned < 2.0 * math.pi - 1e-9 and world.t - t0 < cfg.actions.find_timeout - 1e-9:
+        step = min(w * world.tick_dt, 2.0 * math.pi - turned)
+        world.tick(0.0, step / world.tick_dt)
+        turned += step
+        seen = world.camera()
+        if seen and seen[0].id != start_id:
+            return "success", 1.0
+    seen = world.camera()
+    return ("success", 1.0) if seen else ("failure", 0.0)
+
+
+def _goto(world: World) -> tuple[str, float]:
+    cfg = world.cfg
+    ac, rc = cfg.actions, cfg.robot
+    seen = world.camera()
+    if not seen:
+        world.tick(0.0, 0.0)  # one tick to notice there is nothing to go to
+        return "failure", 0.0
+    target = seen[0].id
+    d0 = max(seen[0].distance, 1e-9)
+    last_d = seen[0].distance
+    lost = 0
+    t0 = world.t
+    while True:
+        tgt = next((o for o in seen if o.id == target), None)
+        if tgt is None:
+            lost += 1
+            if lost > GOTO_LOST_GRACE_TICKS:
+                break
+            world.tick(0.0, 0.0)
+        else:
+            lost = 0
+            last_d = tgt.distance
+            if tgt.distance <= ac.goto_stop_distance:
+                return "success", 1.0
+            b = tgt.bearing
+            w = 2.5 * b
+            if abs(b) > 0.35:
+                v = 0.0  # turn in place first
+            else:
+                remaining = tgt.distance - ac.goto_stop_distance
+                v = min(rc.max_speed, max(60.0, 2.0 * remaining)) * math.cos(b)
+            world.tick(v, w)
+        if world.t - t0 >= ac.goto_timeout - 1e-9:
+            break
+        seen = world.camera()
+    # failure: degree = how much of the way was covered
+    covered = (d0 - last_d) / max(d0 - ac.goto_stop_distance, 1e-9)
+    return "failure", float(min(1.0, max(0.0, covered)))
+
+
+def _hold_still(world: World, duration: float) -> None:
+    n = max(1, round(duration / world.tick_dt))
+    for _ in range(n):
+        world.tick(0.0, 0.0)
+
+
+def run_action(world: World, action: str) -> ActionResult:
+    """Execute ``action`` in ``world`` until it terminates; return its outcome and trajectory."""
+    if action not in ACTIONS:
+        raise ValueError(f"action: expected one of {list(ACTIONS)}, got {action!r}")
+    t_start = world.t
+    world.begin_trace()
+    picked = dropped = None
+    if action == "find":
+        outcome, degree = _find(world)
+    elif action == "goto":
+        outcome, degree = _goto(world)
+    elif action == "pick":
+        seen = world.camera()  # what the gripper is offered at the start
+        _hold_still(world, world.cfg.actions.pick_duration)
+        if world.held is None and seen:
+            x = seen[0]
+            obj = world.objects.get(x.id)
+            g = world.cfg.gripper
+            # the grasp checks the true geometry, not the (possibly noisy) camera reading
+            if obj is not None and obj.pm_shape is not None:
+                true_d = max(0.0, float(obj.pm_shape.point_query(world.gripper_point()).distance))
+                if obj.size <= g.max_size and true_d <= g.reach:
+                    world.grasp(obj.id)
+                    picked = obj.id
+        outcome, degree = ("success", 1.0) if world.held is not None else ("failure", 0.0)
+    else:  # drop
+        _hold_still(world, world.cfg.actions.drop_duration)
+        obj = world.release()
+        dropped = obj.id if obj is not None else None
+        outcome, degree = "success", 1.0
+    return ActionResult(action=action, outcome=outcome, degree=degree, t_start=t_start,
+                        t_end=world.t, picked=picked, dropped=dropped, trace=list(world.trace))

@@ -1,0 +1,22 @@
+# Settings of `afford learn-conditions` (afford.conditions.learn.ConditionsConfig): learning the
+# outcome predictors C_a^pre and indicators C_a^ind (paper eq. 3-6) from experience logs with a
+# genetic algorithm over rule lists (paper 2.1).
+
+held_out: 0.2          # share of each action's experiences kept out of training to measure held-out accuracy (20%: enough test data, most data still trains)
+tau: 0.9               # purity threshold: a rule region whose majority outcome share is below tau is labelled undetermined (paper 2.2); 0.9 keeps 90%-reliable regions definite, 0.5 disables undetermined
+seed: 0                # seed of the held-out split and of the GA (overridden by --seed); same seed -> same rules
+
+ga:                    # genetic algorithm (afford.conditions.ga.GAConfig), run once per condition
+  population: 60       # rule lists per generation; 60 finds the Table 1 conditions reliably and keeps 8 conditions x 5k experiences well under 30 s
+  generations: 120     # upper bound on generations; rarely reached because of `patience`
+  patience: 30         # stop when the best fitness has not improved for this many generations (the conditions are small, they converge early)
+  tournament: 3        # tournament size of parent selection: mild selection pressure, keeps diversity
+  elite: 2             # best rule lists copied unchanged into the next generation (never lose the best)
+  crossover: 0.6       # probability a child is made by one-point crossover of two parents' rule lists (else mutation of one parent)
+  random_share: 0.1    # share of fresh random rule lists every generation (paper 2.1: random rules help escape local optima)
+  max_rules: 10        # maximum rules in a rule list; Table 1 needs at most 2, the 6-bit multiplexer 4-5
+  max_tests: 4         # maximum tests in one rule (pick.pre needs 3: visible, size, distance)
+  init_rules: 3        # maximum rules in a fresh random rule list
+  rule_penalty: 0.004  # fitness cost per rule: a rule must classify about rule_penalty*N/2 more samples correctly to be kept (fewer, more general rules)
+  test_penalty: 0.001  # fitness cost per test (prefers more general rules)
+  refine_every: 10     # exact threshold refinement + pruning of the best rule list every N generations (0: only at the end); thresholds land between the nearest samples of the true boundary

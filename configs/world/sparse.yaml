@@ -1,0 +1,52 @@
+# A sparse world for the paper's Figure 1: few objects and a short camera range, so that `find`
+# fails in a substantial share of attempts that start with nothing in view (its outcome is then
+# not a function of the snapshot: the find predictor must learn "undetermined" there).
+name: sparse                   # label written into run folders and logs
+
+physics:
+  dt: 0.02                     # physics time step, s (pymunk steps at 50 Hz)
+  control_rate: 10.0           # controller rate, Hz: sensors read and commands set every 0.1 s
+
+arena:
+  width: 3000.0                # arena width, mm (x from 0 to width, walls on all four sides)
+  height: 3000.0               # arena height, mm
+
+robot:
+  radius: 150.0                # robot body radius, mm; the gripper point is at the front edge
+  max_speed: 400.0             # linear speed limit v, mm/s (differential drive)
+  max_turn_rate: 1.5           # angular speed limit w, rad/s (a full turn takes ~4.2 s)
+
+camera:
+  fov: 1.0472                  # full field of view, rad (60 degrees)
+  range: 1200.0                # max centre-to-centre distance at which objects are seen, mm (short: often nothing in range)
+  noise_distance: 0.0          # std dev of reported distance, mm (0 = noise off, the default)
+  noise_size: 0.0              # std dev of reported size, mm
+  noise_bearing: 0.0           # std dev of reported bearing, rad
+
+sonar:
+  count: 8                     # beams in the sonar ring, evenly spaced, first beam straight ahead
+  range: 3000.0                # max sonar range from the robot's surface, mm
+
+gripper:
+  max_size: 250.0              # objects larger than this cannot be picked, mm (paper: size <= 250)
+  reach: 500.0                 # objects farther than this (gripper point to surface) cannot be picked, mm (paper: distance <= 500)
+
+actions:
+  goto_stop_distance: 250.0    # goto stops when the target is this close (gripper to surface), mm; < reach so pick can follow
+  find_timeout: 8.0            # find gives up after this long, s (a full turn takes 2*pi/max_turn_rate)
+  goto_timeout: 15.0           # goto gives up after this long, s
+  pick_duration: 1.0           # time the grasp takes, s
+  drop_duration: 1.0           # time putting an object down takes, s
+
+objects:
+  count: 3                     # few objects placed at random in the arena each episode
+  size_min: 100.0              # smallest object, mm (diameter of a circle, side of a square/triangle)
+  size_max: 400.0              # largest object, mm: uniform sizes, half of them above the 250 mm grip limit
+  colors: [red, green, blue, yellow]   # colours drawn uniformly
+  shapes: [circle, square, triangle]   # shapes drawn uniformly
+  min_gap: 100.0               # minimum free space between placed bodies and walls, mm
+
+episode:
+  max_actions: 30              # actions per exploration episode before it is truncated
+  start_holding_prob: 0.25     # probability that an episode starts with an object already held (so pick/drop while holding are explored)
+  terminate_when_holding: false  # exploration keeps going after a pick (tasks decide termination themselves)

@@ -1,0 +1,30 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from afford.config import WorldConfig, load_world
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIGS = ROOT / "configs"
+
+
+@pytest.fixture(scope="session")
+def foraging() -> WorldConfig:
+    return load_world(CONFIGS / "world" / "foraging.yaml")
+
+
+@pytest.fixture(scope="session")
+def sparse() -> WorldConfig:
+    return load_world(CONFIGS / "world" / "sparse.yaml")
+
+
+@pytest.fixture(scope="session")
+def small_log(tmp_path_factory: pytest.TempPathFactory, foraging: WorldConfig) -> Path:
+    """A small random-policy foraging log shared by tests."""
+    from afford.simulate import run_simulate
+
+    d = tmp_path_factory.mktemp("small_log")
+    run_simulate(foraging, d, experiences=150, seed=3, progress=False)
+    return d

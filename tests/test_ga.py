@@ -1,0 +1,104 @@
+"""The GA over rule lists and the scikit-learn-style RuleListClassifier (generic mode)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from afford.conditions.ga import GAConfig, RuleListClassifier, evolve
+from afford.conditions.rules import UNDETERMINED
+
+
+def multiplexer(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """All inputs of the (k + 2^k)-bit boolean multiplexer: k address bits then 2^k data bits."""
+    n = k + 2**k
+    X = np.array(list(itertools.product([0, 1], repeat=n)), dtype=float)
+    addr = (X[:, :k] @ (2 ** np.arange(k)[::-1])).astype(int)
+    return X, X[np.arange(len(X)), k + addr].astype(int)
+
+
+def test_recovers_a_known_rule() -> None:
+    rng = np.random.default_rng(3)
+    X = rng.uniform(0, 1, size=(800, 4))
+    y = np.where((X[:, 0] <= 0.3) & (X[:, 2] > 0.6), "yes", "no")
+    clf = RuleListClassifier(random_state=1).fit(X[:600], y[:600])
+    assert clf.score(X[600:], y[600:]) >= 0.99
+    rl = clf.rule_list_
+    tests = {(X_t.f, X_t.op): X_t.value for r in rl.rules for X_t in r.tests}
+    assert tests.get((0, "<=")) == pytest.approx(0.3, abs=0.02) or \
+        tests.get((0, ">")) == pytest.approx(0.3, abs=0.02)
+    assert tests.get((2, ">")) == pytest.approx(0.6, abs=0.02) or \
+        tests.get((2, "<=")) == pytest.approx(0.6, abs=0.02)
+    assert set(clf.predict(X).tolist()) == {"yes", "no"}
+    assert rl.n_rules <= 2
+
+
+def test_six_bit_multiplexer_is_learned_exactly() -> None:
+    X, y = multiplexer(2)
+    clf = RuleListClassifier(random_state=0, generations=400, patience=400).fit(X, y)
+    assert clf.score(X, y) == 1.0
+    assert clf.predict(X).dtype.kind == "i"
+    assert clf.rule_list_.n_rules <= 6
+
+
+def test_random_labels_inside_a_region_give_undetermined() -> None:
+    rng = np.random.default_rng(5)
+    X = rng.uniform(0, 1, size=(2000, 3))
+    y = np.where(X[:, 1] > 0.5, 1, rng.integers(0, 2, size=2000))
+    clf = RuleListClassifier(tau=0.9, random_state=2).fit(X, y)
+    grid = np.column_stack([np.linspace(0.01, 0.99, 99)] * 3)
+    pred = clf.predict(grid).tolist()
+    for x1, p in zip(grid[:, 1], pred, strict=True):
+        if x1 < 0.45:
+            assert p == UNDETERMINED, (x1, p)
+        elif x1 > 0.55:
+            assert p == 1, (x1, p)
+    # tau = 0.5 disables undetermined (2-class split classifiers)
+    clf2 = RuleListClassifier(tau=0.5, random_state=2).fit(X, y)
+    assert UNDETERMINED not in set(clf2.predict(grid).tolist())
+
+
+def test_same_seed_same_rules() -> None:
+    rng = np.random.default_rng(0)
+    X = rng.uniform(0, 1, size=(500, 3))
+    y = ((X[:, 0] > 0.4) | (X[:, 1] < 0.2)).astype(int)
+    y[rng.random(500) < 0.05] ^= 1  # noise, so that the search has choices to make
+    cfg = GAConfig(generations=30, patience=30)
+    a = evolve(X, y, cfg, np.random.default_rng(42)).rule_list
+    b = evolve(X, y, cfg, np.random.default_rng(42)).rule_list
+    assert a.text() == b.text()
+    assert a.to_dict() == b.to_dict()
+
+
+def test_categorical_columns_and_feature_names() -> None:
+    rng = np.random.default_rng(1)
+    X = np.column_stack([rng.integers(0, 4, 400), rng.uniform(0, 1, 400)]).astype(float)
+    y = np.where(X[:, 0] == 2, "b", "a")
+    clf = RuleListClassifier(random_state=0).fit(X, y, feature_names=["kind", "w"],
+                                                 categorical=["kind"])
+    assert clf.score(X, y) == 1.0
+    assert clf.rule_list_.lines()[0] in ("kind == 2 -> b", "kind != 2 -> a")
+
+
+def test_estimator_params() -> None:
+    clf = RuleListClassifier(population=20, tau=0.8)
+    params = clf.get_params()
+    assert params["population"] == 20 and params["tau"] == 0.8 and "random_state" in params
+    assert clf.set_params(generations=5) is clf and clf.generations == 5
+    with pytest.raises(ValueError, match="unknown parameter 'foo'"):
+        clf.set_params(foo=1)
+    with pytest.raises(RuntimeError, match="fit"):
+        RuleListClassifier().predict(np.zeros((1, 1)))
+    # rebuilt from its params like sklearn.base.clone does
+    clone = RuleListClassifier(**clf.get_params())
+    assert clone.get_params() == clf.get_params()
+
+
+def test_rng_must_be_a_generator_and_empty_data() -> None:
+    with pytest.raises(TypeError, match="Generator"):
+        evolve(np.zeros((3, 1)), [0, 1, 0], GAConfig(), 0)  # type: ignore[arg-type]
+    res = evolve(np.zeros((0, 2)), [], GAConfig(), np.random.default_rng(0), tau=0.9,
+                 classes=["failure", "success"])
+    assert res.rule_list.text() == "otherwise -> undetermined"

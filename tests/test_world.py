@@ -1,0 +1,194 @@
+"""World semantics: the paper's phenomena must really happen in the simulator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from afford.config import WorldConfig
+from afford.world import World, run_action
+from afford.world.expert import expert_action
+from afford.world.objects import WorldObject
+
+
+def _random_rollout(cfg: WorldConfig, seed: int, n: int):
+    """Yield (src, result, dest, world) for n random actions over fresh episodes of 10 actions."""
+    rng = np.random.default_rng(seed)
+    world = World(cfg)
+    k = 0
+    while k < n:
+        snap = world.reset(rng)
+        for _ in range(10):
+            a = ("find", "goto", "pick", "drop")[int(rng.integers(4))]
+            res = run_action(world, a)
+            dest = world.snapshot()
+            yield snap, res, dest, world
+            snap = dest
+            k += 1
+
+
+def test_find_always_succeeds_in_foraging(foraging: WorldConfig) -> None:
+    outcomes = [res.outcome for src, res, dest, _ in _random_rollout(foraging, 1, 600)
+                if res.action == "find"]
+    assert len(outcomes) > 100
+    assert all(o == "success" for o in outcomes)
+
+
+def test_find_fails_often_from_nothing_in_view_in_sparse(sparse: WorldConfig) -> None:
+    blind = [res.outcome for src, res, dest, _ in _random_rollout(sparse, 2, 800)
+             if res.action == "find" and not src.visible]
+    assert len(blind) >= 30
+    share = sum(o == "failure" for o in blind) / len(blind)
+    assert 0.2 <= share <= 0.95, share
+
+
+def test_find_stops_on_a_new_object(foraging: WorldConfig) -> None:
+    for src, res, dest, _ in _random_rollout(foraging, 3, 300):
+        if res.action == "find" and src.visible and dest.visible and res.t_end - res.t_start < 3.9:
+            assert dest.visible[0].id != src.visible[0].id
+
+
+def test_pick_respects_grip_limits(foraging: WorldConfig) -> None:
+    g = foraging.gripper
+    n_ok = 0
+    for src, res, dest, _ in _random_rollout(foraging, 4, 1500):
+        if res.action != "pick" or src.holding:
+            continue
+        x = src.closest
+        if res.outcome == "success":
+            assert x is not None and x.size <= g.max_size and x.distance <= g.reach + 1e-6
+            assert dest.holding and dest.held is not None and dest.held.id == x.id
+            n_ok += 1
+        elif x is not None and x.size <= g.max_size and x.distance <= g.reach - 1.0:
+            pytest.fail(f"pick failed on a small object in reach: {x}")
+    assert n_ok > 10
+
+
+def test_large_objects_cannot_be_picked_even_when_reached(foraging: WorldConfig) -> None:
+    world = World(foraging)
+    rng = np.random.default_rng(5)
+    tried = 0
+    for _ in range(60):
+        world.reset(rng, start_holding=False)
+        s = world.snapshot()
+        if s.closest is None or s.closest.size <= foraging.gripper.max_size:
+            continue
+        if run_action(world, "goto").outcome != "success":
+            continue
+        assert world.snapshot().closest.distance <= foraging.actions.goto_stop_distance
+        assert run_action(world, "pick").outcome == "failure"
+        tried += 1
+    assert tried >= 5
+
+
+def test_pick_after_goto_succeeds_on_small(foraging: WorldConfig) -> None:
+    world = World(foraging)
+    rng = np.random.default_rng(6)
+    ok = tried = 0
+    for _ in range(80):
+        world.reset(rng, start_holding=False)
+        s = world.snapshot()
+        if s.closest is None or s.closest.size > foraging.gripper.max_size:
+            continue
+        if run_action(world, "goto").outcome != "success":
+            continue
+        tried += 1
+        ok += run_action(world, "pick").outcome == "success"
+    assert tried >= 10 and ok == tried
+
+
+def test_drop_always_succeeds_and_puts_object_back(foraging: WorldConfig) -> None:
+    world = World(foraging)
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        world.reset(rng, start_holding=True)
+        n = len(world.objects)
+        held = world.held
+        assert held is not None
+        res = run_action(world, "drop")
+        assert res.outcome == "success" and world.held is None and len(world.objects) == n + 1
+        assert res.dropped == held.id
+        assert run_action(world, "drop").outcome == "success"  # nothing held: still success
+
+
+def test_every_action_ends_within_its_timeout(foraging: WorldConfig, sparse: WorldConfig) -> None:
+    for cfg in (foraging, sparse):
+        ac = cfg.actions
+        limit = {"find": min(ac.find_timeout, 2 * math.pi / cfg.robot.max_turn_rate),
+                 "goto": ac.goto_timeout, "pick": ac.pick_duration, "drop": ac.drop_duration}
+        for _, res, _, _ in _random_rollout(cfg, 8, 400):
+            assert res.t_end - res.t_start <= limit[res.action] + 0.11, res
+
+
+def test_walls_block_the_robot(foraging: WorldConfig) -> None:
+    cfg = foraging.model_copy(deep=True)
+    cfg.objects.count = 0
+    world = World(cfg)
+    world.reset(np.random.default_rng(0), start_holding=False)
+    world.robot.angle = 0.0
+    for _ in range(200):  # 20 s at full speed would cross the arena 2.7 times
+        world.tick(cfg.robot.max_speed, 0.0)
+    x = world.robot.position.x
+    assert x <= cfg.arena.width - cfg.robot.radius + 10.0
+
+
+def test_occlusion_hides_objects_behind_others(foraging: WorldConfig) -> None:
+    cfg = foraging.model_copy(deep=True)
+    cfg.objects.count = 0
+    world = World(cfg)
+    world.reset(np.random.default_rng(0), start_holding=False)
+    world.robot.position = (500.0, 1500.0)
+    world.robot.angle = 0.0
+    world._add_object(WorldObject(id=0, color="red", shape="square", size=400.0, x=1200.0, y=1500.0))
+    world._add_object(WorldObject(id=1, color="blue", shape="circle", size=150.0, x=2200.0, y=1500.0))
+    world._refresh_arrays()
+    seen = world.camera()
+    assert [o.id for o in seen] == [0]
+    assert seen[0].distance == pytest.approx(1200.0 - 200.0 - 650.0, abs=1.0)
+
+
+def test_expert_picks_in_almost_every_episode(foraging: WorldConfig) -> None:
+    world = World(foraging)
+    rng = np.random.default_rng(9)
+    picked = 0
+    for _ in range(40):
+        snap = world.reset(rng, start_holding=False)
+        for _ in range(15):
+            res = run_action(world, expert_action(snap, foraging))
+            snap = world.snapshot()
+            if res.picked is not None:
+                picked += 1
+                break
+    assert picked >= 38
+
+
+def test_expert_works_in_every_configured_world(foraging: WorldConfig, sparse: WorldConfig) -> None:
+    for cfg, need in ((foraging, 0.9), (sparse, 0.3)):
+        world = World(cfg)
+        rng = np.random.default_rng(10)
+        picked = 0
+        for _ in range(30):
+            snap = world.reset(rng, start_holding=False)
+            for _ in range(25):
+                res = run_action(world, expert_action(snap, cfg))
+                snap = world.snapshot()
+                if res.picked is not None:
+                    picked += 1
+                    break
+        assert picked / 30 >= need, (cfg.name, picked)
+
+
+def test_snapshot_is_json_serialisable(foraging: WorldConfig) -> None:
+    import json
+
+    from afford.types import Snapshot
+
+    world = World(foraging)
+    s = world.reset(np.random.default_rng(1), start_holding=True)
+    d = json.loads(json.dumps(s.to_dict()))
+    assert Snapshot.from_dict(d) == s
+    assert -math.pi < s.pose.theta <= math.pi
+    assert len(s.sonar) == foraging.sonar.count
+    assert list(s.visible) == sorted(s.visible, key=lambda o: (o.distance, o.id))
