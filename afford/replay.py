@@ -48,7 +48,9 @@ experiences up to ``i``. At the last experience of the run (and whenever the log
 labels) the ``state_space.json`` transitions are used instead, folded the same way. Node
 labels show the state, its greedy action and value (final values from ``state_space.json``; a
 folded parent shows the visit-weighted mean of its children, marked ``~``). The source state,
-the transition taken and the destination state of the current experience are highlighted.
+the transition taken and the destination state of the current experience are highlighted. Nodes
+have fixed positions (states on a circle, transition nodes beside their edge, shifted by action)
+so the layout stays put while scrubbing.
 """
 
 from __future__ import annotations
@@ -74,7 +76,7 @@ from rich.console import Console
 
 from afford.errors import AffordError
 from afford.logs import Log, read_log, resolve_log_path
-from afford.types import Experience, JSONDict
+from afford.types import ACTIONS, Experience, JSONDict
 from afford.world.objects import triangle_vertices
 
 ENTITY_PATHS: tuple[str, ...] = (
@@ -101,6 +103,7 @@ SRC_COLOR = (255, 170, 0)
 DEST_COLOR = (230, 40, 40)
 TAKEN_COLOR = (230, 40, 40)
 GRAPH_CHECKPOINTS = 20
+ACTION_ORDER = {a: j for j, a in enumerate(ACTIONS)}
 DROP_OFFSETS = (0.0, 0.5, -0.5, 1.0, -1.0, 1.6, -1.6, 2.3, -2.3, math.pi)
 LINE_RADIUS = 8.0  # mm, thickness of outlines in the world view
 
@@ -132,7 +135,9 @@ def parse_episodes(spec: str | None) -> set[int] | None:
 
 
 def normalize_url(url: str) -> tuple[str, str, int]:
-    """A viewer URL (``rerun+http://host:port/proxy``, ``host:port`` or a port) -> (url, host, port)."""
+    """A viewer URL (``rerun+http://host:port/proxy``, ``host:port`` or a port).
+
+    Returns (normalised url, host, port)."""
     u = url.strip()
     if u.isdigit():
         u = f"127.0.0.1:{u}"
@@ -388,7 +393,8 @@ def build_blueprint(has_graph: bool, has_curve: bool, width: float, height: floa
     return rrb.Blueprint(
         rrb.Horizontal(world_view, rrb.Vertical(*right, row_shares=shares), column_shares=[3, 2]),
         rrb.TimePanel(timeline=TL_EXP),
-        collapse_panels=False,
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
     )
 
 
@@ -407,8 +413,8 @@ def record(rec: Any, inp: RunInputs, keep: set[int] | None) -> tuple[int, int, i
     arena = first_layout.get("arena", {})
     width = float(arena.get("width", _cfg_get(wcfg, "arena", "width", default=3000.0)))
     height = float(arena.get("height", _cfg_get(wcfg, "arena", "height", default=3000.0)))
-    robot_r = float(first_layout.get("robot", {}).get("radius",
-                                                      _cfg_get(wcfg, "robot", "radius", default=150.0)))
+    robot_r = float(first_layout.get("robot", {}).get(
+        "radius", _cfg_get(wcfg, "robot", "radius", default=150.0)))
     fov = _cfg_get(wcfg, "camera", "fov", default=math.radians(60.0))
     cam_range = _cfg_get(wcfg, "camera", "range", default=3000.0)
 
@@ -422,6 +428,8 @@ def record(rec: Any, inp: RunInputs, keep: set[int] | None) -> tuple[int, int, i
     heading = np.array([(0.0, 0.0), (robot_r * 1.3, 0.0)])
     rec.log("world/robot/body", rr.LineStrips2D([body, heading], colors=[(240, 240, 240)] * 2,
                                                 radii=[10.0, 10.0]), static=True)
+    # drawn no longer than the arena diagonal: walls block the view beyond it anyway
+    cam_range = min(cam_range, math.hypot(width, height))
     arc = np.linspace(-fov / 2.0, fov / 2.0, 17)
     cone = np.vstack([[0.0, 0.0], np.stack([cam_range * np.cos(arc), cam_range * np.sin(arc)], 1),
                       [0.0, 0.0]])
@@ -466,7 +474,8 @@ def record(rec: Any, inp: RunInputs, keep: set[int] | None) -> tuple[int, int, i
         r_o = bounding_radius(h["shape"], float(h["size"]))
         return [outline(h["shape"], float(h["size"]), robot_r + r_o, 0.0, 0.0)], [_rgb(h["color"])]
 
-    def obj_strips(objs: dict[int, JSONDict]) -> tuple[list[np.ndarray], list[tuple[int, int, int]]]:
+    def obj_strips(objs: dict[int, JSONDict]) -> tuple[list[np.ndarray],
+                                                        list[tuple[int, int, int]]]:
         s = [outline(o["shape"], float(o["size"]), float(o["x"]), float(o["y"]),
                      float(o.get("angle", 0.0))) for o in objs.values()]
         return s, [_rgb(o["color"]) for o in objs.values()]
@@ -542,7 +551,8 @@ def record(rec: Any, inp: RunInputs, keep: set[int] | None) -> tuple[int, int, i
                 xy = np.array([[e.src.pose.x, e.src.pose.y], [e.dest.pose.x, e.dest.pose.y]])
                 th = np.array([e.src.pose.theta, e.dest.pose.theta])
             strip = xy if len(xy) > 1 else np.vstack([xy, xy])
-            traj_x.add_row(i, off + e.t_start, [strip], [ACTION_COLORS.get(e.action, (255, 255, 255))])
+            traj_x.add_row(i, off + e.t_start, [strip],
+                           [ACTION_COLORS.get(e.action, (255, 255, 255))])
             pose_t.extend((off + tt).tolist())
             pose_xyz.append(np.column_stack([xy, np.zeros(len(xy))]))
             pose_th.append(th)
@@ -570,7 +580,8 @@ def record(rec: Any, inp: RunInputs, keep: set[int] | None) -> tuple[int, int, i
     if pose_t:
         xyz = np.vstack(pose_xyz)
         th = np.concatenate(pose_th)
-        rec.send_columns("world/robot", indexes=[rr.TimeColumn(TL_SIM, duration=np.asarray(pose_t))],
+        rec.send_columns("world/robot",
+                         indexes=[rr.TimeColumn(TL_SIM, duration=np.asarray(pose_t))],
                          columns=rr.Transform3D.columns(translation=xyz, quaternion=_quat(th)))
     if pose_end:
         pe = np.asarray(pose_end)
@@ -641,7 +652,8 @@ def record(rec: Any, inp: RunInputs, keep: set[int] | None) -> tuple[int, int, i
         scalars("metrics/states/states_visited", exp_idx, sim_end, v[exp_idx] if len(sel) else [])
     elif curve and any("states_visited" in r for r in curve):
         m = [j for j, r in enumerate(curve) if "states_visited" in r]
-        scalars("metrics/states/states_visited", np.array([at(curve[j]["experiences"])[0] for j in m]),
+        scalars("metrics/states/states_visited",
+                np.array([at(curve[j]["experiences"])[0] for j in m]),
                 np.array([at(curve[j]["experiences"])[1] for j in m]),
                 [curve[j]["states_visited"] for j in m])
     if inp.state_space is not None and sel:
@@ -714,8 +726,10 @@ def _record_graph(rec: Any, ss: JSONDict, exps: list[Experience], sel: list[int]
     # cumulative transition counts at the snapshot times
     counts: Counter[tuple[str, str, str]] = Counter()
     seen_labels: set[str] = set()
+    # (time, node ids, labels, radii, edges, index of node ids, number of state nodes first)
     snaps: list[tuple[int, list[str], list[str], list[float], list[tuple[str, str]],
-                      dict[str, int]]] = []
+                      dict[str, int], int]] = []
+    positions: list[np.ndarray] = []
     ptr = 0
     for t in snap_times:
         while has_labels and ptr <= t and ptr < n:
@@ -731,8 +745,8 @@ def _record_graph(rec: Any, ss: JSONDict, exps: list[Experience], sel: list[int]
                     trans[(fold.at(s, t), a, fold.at(d, t))] += c
         else:  # no labels, or the end of the run: the final (recomputed) transitions
             for tr in ss.get("transitions", []):
-                trans[(fold.at(str(tr["src"]), t), str(tr["action"]), fold.at(str(tr["dest"]), t))] \
-                    += int(tr.get("count", 1))
+                key = (fold.at(str(tr["src"]), t), str(tr["action"]), fold.at(str(tr["dest"]), t))
+                trans[key] += int(tr.get("count", 1))
         labels_now = sorted({fold.at(s, t) for s in states if not fold.obsolete(s, t)}
                             | {fold.at(s, t) for s in seen_labels if not fold.obsolete(s, t)}
                             | {x for k in trans for x in (k[0], k[2])})
@@ -748,13 +762,15 @@ def _record_graph(rec: Any, ss: JSONDict, exps: list[Experience], sel: list[int]
             node_labels.append(_state_label(lab, t, states, fold))
             radii.append(14.0)
         for (s, a, d), c in sorted(trans.items()):
-            eid = f"{s}|{a}|{d}"
+            eid = _edge_id(s, a, d)
             node_ids.append(eid)
             node_labels.append(f"{a} p={c / totals[(s, a)]:.2f}")
             radii.append(4.0)
             edges.extend([(s, eid), (eid, d)])
         index = {nid: j for j, nid in enumerate(node_ids)}
-        snaps.append((t, node_ids, node_labels, radii, edges, index))
+        pos = _graph_positions(labels_now, sorted(trans))
+        positions.append(np.array([pos[nid] for nid in node_ids], dtype=np.float32))
+        snaps.append((t, node_ids, node_labels, radii, edges, index, len(labels_now)))
 
     path = "graph/states"
     snap_sim = np.array([sim_end[int(np.searchsorted(sel_arr, t))] for t, *_ in snaps])
@@ -764,6 +780,7 @@ def _record_graph(rec: Any, ss: JSONDict, exps: list[Experience], sel: list[int]
     cols = rr.GraphNodes.columns(
         node_ids=[x for s in snaps for x in s[1]], labels=[x for s in snaps for x in s[2]],
         radii=np.array([x for s in snaps for x in s[3]], dtype=np.float32),
+        positions=np.vstack(positions),
         show_labels=np.ones(sum(lengths), dtype=bool)).partition(lengths)
     rec.send_columns(path, indexes=idx, columns=cols)
     edge_lengths = [len(s[4]) for s in snaps]
@@ -779,16 +796,15 @@ def _record_graph(rec: Any, ss: JSONDict, exps: list[Experience], sel: list[int]
     for i in sel:
         while si + 1 < len(snaps) and snaps[si + 1][0] <= i:
             si += 1
-        t, node_ids, _l, _r, _e, index = snaps[si]
+        t, node_ids, _l, _r, _e, index, n_states = snaps[si]
         c = np.empty((len(node_ids), 3), dtype=np.uint8)
-        c[:] = NODE_COLOR
-        for j, nid in enumerate(node_ids):
-            if "|" in nid:
-                c[j] = EDGE_NODE_COLOR
+        c[:n_states] = NODE_COLOR
+        c[n_states:] = EDGE_NODE_COLOR
         e = exps[i]
         if e.src_state is not None and e.dest_state is not None:
             s, d = fold.at(e.src_state, t), fold.at(e.dest_state, t)
-            for nid, col in ((s, SRC_COLOR), (f"{s}|{e.action}|{d}", TAKEN_COLOR), (d, DEST_COLOR)):
+            for nid, col in ((s, SRC_COLOR), (_edge_id(s, e.action, d), TAKEN_COLOR),
+                             (d, DEST_COLOR)):
                 if nid in index:
                     c[index[nid]] = col
         colors.append(c)
@@ -796,18 +812,49 @@ def _record_graph(rec: Any, ss: JSONDict, exps: list[Experience], sel: list[int]
     rec.send_columns(path, indexes=[rr.TimeColumn(TL_EXP, sequence=sel_arr),
                                     rr.TimeColumn(TL_SIM, duration=sim_end)],
                      columns=rr.GraphNodes.columns(colors=np.vstack(colors)).partition(clens))
-    return len(snaps[-1][1]) - sum(1 for x in snaps[-1][1] if "|" in x)
+    return snaps[-1][6]
+
+
+def _edge_id(src: str, action: str, dest: str) -> str:
+    """Node id of the transition node of (src, action, dest); state labels may contain '|'."""
+    return f"{src} --{action}--> {dest}"
+
+
+def _graph_positions(states: Sequence[str], trans: Sequence[tuple[str, str, str]]
+                     ) -> dict[str, tuple[float, float]]:
+    """Fixed layout: states on a circle; a transition node near the middle of its edge, shifted
+    sideways by action (so the four actions between two states do not overlap, and the two
+    directions fall on opposite sides); self-loops stacked outwards from their state."""
+    n = max(len(states), 1)
+    radius = max(220.0, 110.0 * n / math.pi)
+    pos: dict[str, tuple[float, float]] = {}
+    for j, lab in enumerate(states):
+        a = math.pi / 2 - 2 * math.pi * j / n
+        pos[lab] = (radius * math.cos(a), -radius * math.sin(a)) if n > 1 else (0.0, 0.0)
+    for s, a_name, d in trans:
+        k = ACTION_ORDER.get(a_name, len(ACTION_ORDER)) + 1
+        (x0, y0), (x1, y1) = pos[s], pos[d]
+        if s == d:
+            ux, uy = (x0, y0)
+            norm = math.hypot(ux, uy) or 1.0
+            ux, uy = (ux / norm, uy / norm) if math.hypot(x0, y0) > 0 else (0.0, -1.0)
+            r = 55.0 + 30.0 * k
+            pos[_edge_id(s, a_name, d)] = (x0 + r * ux, y0 + r * uy)
+        else:
+            dx, dy = x1 - x0, y1 - y0
+            norm = math.hypot(dx, dy) or 1.0
+            px, py = -dy / norm, dx / norm
+            off = 26.0 * k
+            pos[_edge_id(s, a_name, d)] = ((x0 + x1) / 2 + off * px, (y0 + y1) / 2 + off * py)
+    return pos
 
 
 def _state_label(label: str, t: int, states: dict[str, JSONDict], fold: Folding) -> str:
+    """``label  greedy V=...``; a folded parent shows its descendants' visit-weighted mean."""
     s = states.get(label)
-    if s is not None and fold.at(label, t) == label and label not in {
-            p for p, _ in fold.parent.values()} | set():
+    if s is not None:
         return f"{label}  {s.get('greedy', '?')} V={float(s.get('V', 0.0)):.2f}"
-    # a folded parent (or a state split later): visit-weighted mean of its final descendants
     kids = [st for lab, st in states.items() if lab != label and fold.at(lab, t) == label]
-    if s is not None and not kids:
-        return f"{label}  {s.get('greedy', '?')} V={float(s.get('V', 0.0)):.2f}"
     if not kids:
         return label
     w = np.array([max(float(k.get("visits", 1)), 1e-9) for k in kids])
@@ -878,9 +925,10 @@ def run_replay(run: Path | str, out: Path | None = None, spawn: bool = False,
     summary.viewer = "; ".join(viewer_msgs)
     graph = f", {n_states} internal states" if has_graph else ""
     console.print(f"replay: {n_exp} experiences in {n_ep} episodes{graph} -> {out} "
-                  f"({summary.size_bytes / 1024:.0f} KiB, {summary.seconds:.1f} s)", highlight=False)
+                  f"({summary.size_bytes / 1024:.0f} KiB, {summary.seconds:.1f} s)",
+                  highlight=False, soft_wrap=True)
     for m in viewer_msgs:
-        console.print(f"viewer: {m}", highlight=False)
+        console.print(f"viewer: {m}", highlight=False, soft_wrap=True)
     return summary
 
 

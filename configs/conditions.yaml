@@ -17,6 +17,6 @@ ga:                    # genetic algorithm (afford.conditions.ga.GAConfig), run 
   max_rules: 10        # maximum rules in a rule list; Table 1 needs at most 2, the 6-bit multiplexer 4-5
   max_tests: 4         # maximum tests in one rule (pick.pre needs 3: visible, size, distance)
   init_rules: 3        # maximum rules in a fresh random rule list
-  rule_penalty: 0.004  # fitness cost per rule: a rule must classify about rule_penalty*N/2 more samples correctly to be kept (fewer, more general rules)
-  test_penalty: 0.001  # fitness cost per test (prefers more general rules)
+  rule_penalty: 0.01   # fitness cost per rule: a rule must classify about rule_penalty*N/2 more samples correctly to be kept (fewer, more general rules)
+  test_penalty: 0.002  # fitness cost per test (prefers more general rules)
   refine_every: 10     # exact threshold refinement + pruning of the best rule list every N generations (0: only at the end); thresholds land between the nearest samples of the true boundary

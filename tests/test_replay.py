@@ -140,6 +140,14 @@ def test_replay_train_run(train_run: Path) -> None:
     assert s.graph_states == 5
 
 
+def test_bare_log(small_log: Path, tmp_path: Path) -> None:
+    log = tmp_path / "foo.mcap"
+    shutil.copy(small_log / "experiences.mcap", log)
+    s = run_replay(log, console=quiet())
+    assert s.path == tmp_path / "foo.rrd"
+    verify(s.path)
+
+
 def test_episode_filter_and_out(small_log: Path, tmp_path: Path) -> None:
     out = tmp_path / "sub" / "few.rrd"
     s = run_replay(small_log, out=out, episodes="0-1,3", console=quiet())
@@ -198,7 +206,9 @@ def test_connect_nothing_listening(small_log: Path, tmp_path: Path) -> None:
                             f"rerun+http://127.0.0.1:{port}/proxy"])
     assert time.perf_counter() - t0 < 5.0
     assert r.exit_code == 0, r.output
-    assert f"no Rerun viewer listening at rerun+http://127.0.0.1:{port}/proxy" in r.output
+    line = [ln for ln in r.output.splitlines() if "no Rerun viewer listening" in ln]
+    assert len(line) == 1 and f"rerun+http://127.0.0.1:{port}/proxy" in line[0]
+    assert "wrote the file only" in line[0]
     verify(out)
 
 

@@ -77,8 +77,8 @@ class GAConfig(StrictModel):
     max_rules: int = Field(10, ge=1, description="maximum rules per rule list")
     max_tests: int = Field(4, ge=1, description="maximum tests per rule")
     init_rules: int = Field(3, ge=1, description="maximum rules in a fresh random rule list")
-    rule_penalty: float = Field(0.004, ge=0, description="fitness cost per rule")
-    test_penalty: float = Field(0.001, ge=0, description="fitness cost per test")
+    rule_penalty: float = Field(0.01, ge=0, description="fitness cost per rule")
+    test_penalty: float = Field(0.002, ge=0, description="fitness cost per test")
     refine_every: int = Field(
         10, ge=0,
         description="refine + prune the best rule list every N generations (0: only at the end)",
@@ -270,6 +270,39 @@ class _Problem:
         tests = [self.covering_test(s, feats[int(c)]) for c in chosen]
         return canon_rule(t for t in tests if t is not None)
 
+    def grow_rule(self, s: int, free: np.ndarray) -> GRule:
+        """Greedy sequential covering (FOIL gain) of sample ``s`` among the ``free`` samples:
+        add tests that ``s`` passes while they make the rule purer for ``s``'s class."""
+        rng = self.rng
+        pos_mask = self.ymask[int(self.y[s])]
+        cover = free
+        tests: list[GTest] = []
+        for _ in range(self.cfg.max_tests):
+            tot = int(np.count_nonzero(cover))
+            pos = int(np.count_nonzero(cover & pos_mask))
+            if tot == 0 or pos == tot:
+                break
+            base = np.log2(pos / tot)
+            best: tuple[float, GTest] | None = None
+            for f in self.usable:
+                cands = {self.covering_test(s, f) for _ in range(3)}
+                for t in cands:
+                    if t is None or t in tests:
+                        continue
+                    m = cover & self.test_mask(t)
+                    n1 = int(np.count_nonzero(m))
+                    p1 = int(np.count_nonzero(m & pos_mask))
+                    if p1 == 0:
+                        continue
+                    gain = p1 * (np.log2(p1 / n1) - base) + 1e-6 * rng.random()
+                    if best is None or gain > best[0]:
+                        best = (gain, t)
+            if best is None or best[0] <= 1e-5:
+                break
+            tests.append(best[1])
+            cover = cover & self.test_mask(best[1])
+        return canon_rule(tests)
+
     def random_rule(self) -> GRule:
         if self.n and self.rng.random() < 0.6:
             return self.covering_rule(int(self.rng.integers(self.n)))
@@ -316,9 +349,16 @@ def _mutate(p: _Problem, g: Genome) -> Genome:
         wrong = np.flatnonzero((lab != p.y) & (lab != p.U))
         if wrong.size and len(rules) < cfg.max_rules:
             s = int(wrong[rng.integers(wrong.size)])
-            r = p.covering_rule(s)
+            pos = int(rng.integers(int(reg[s]) + 1))
+            if rng.random() < 0.5:
+                r = p.covering_rule(s)
+            else:
+                free = p.ones
+                for q in g[:pos]:
+                    free = free & ~p.rule_mask(q)
+                r = p.grow_rule(s, free)
             if r:
-                rules.insert(int(rng.integers(int(reg[s]) + 1)), list(r))
+                rules.insert(pos, list(r))
     elif op == 2:  # remove a rule
         del rules[int(rng.integers(len(rules)))]
     elif op == 3 and len(rules) >= 2:  # swap two rules
@@ -414,15 +454,20 @@ def _refine_threshold(p: _Problem, g: list[GRule], i: int, k: int) -> bool:
     cand = total[ps]
     cur_p = int(np.searchsorted(vals, v, side="right"))
     best = cand.max()
-    if total[cur_p] >= best - 1e-9 and 0 < cur_p < m and vals[cur_p - 1] < v < vals[cur_p]:
-        # already optimal; still centre it in its gap
-        new_v = float((vals[cur_p - 1] + vals[cur_p]) / 2.0)
-    else:
-        if total[cur_p] >= best - 1e-9 and (cur_p == 0 or cur_p == m):
-            return False  # the test is empty / redundant on its rule; pruning decides
-        ties = ps[cand >= best - 1e-9]
-        mids = (vals[ties - 1] + vals[ties]) / 2.0
-        new_v = float(mids[np.argmin(np.abs(mids - v))])
+    if total[cur_p] >= best - 1e-9 and (cur_p == 0 or cur_p == m):
+        return False  # the test is empty / redundant on its rule; pruning decides
+    # Runs of equally good consecutive cuts: any threshold between the sample before the run's
+    # first cut and the sample after its last cut scores the same. Take the centre of that
+    # range (largest margin to the samples that matter), for the run nearest the current value.
+    good = np.flatnonzero(cand >= best - 1e-9)
+    breaks = np.flatnonzero(np.diff(good) > 1)
+    starts = np.concatenate([[0], breaks + 1])
+    ends = np.concatenate([breaks, [good.size - 1]])
+    lo = vals[ps[good[starts]] - 1]
+    hi = vals[ps[good[ends]]]
+    dist = np.where(v < lo, lo - v, np.where(v > hi, v - hi, 0.0))
+    j = int(np.argmin(dist))
+    new_v = float((lo[j] + hi[j]) / 2.0)
     if new_v == v:
         return False
     new_rule = list(rule)
@@ -500,9 +545,46 @@ def _prefer_boolean(p: _Problem, g: Genome) -> Genome:
     return tuple(out)
 
 
+def _specialise(p: _Problem, g: Genome) -> Genome:
+    """Greedy hill-climbing: add to one rule the single test (with its exactly refined
+    threshold) that raises the fitness most; repeat while it helps."""
+    cur = g
+    fit = p.evaluate(cur)[0]
+    for _ in range(p.cfg.max_tests):
+        best: tuple[float, Genome] | None = None
+        for i, rule in enumerate(cur):
+            if len(rule) >= p.cfg.max_tests:
+                continue
+            for f in p.usable:
+                kind = p.kinds[f]
+                cands: list[Genome] = []
+                if kind == "num":
+                    mids = p.mids[f]
+                    for op in ("<=", ">"):
+                        t = (f, op, float(mids[mids.size // 2]))
+                        if t in rule:
+                            continue
+                        r = rule + (t,)
+                        gl = list(cur[:i]) + [r] + list(cur[i + 1:])
+                        _refine_threshold(p, gl, i, len(r) - 1)
+                        cands.append(tuple(gl))
+                else:
+                    vals = p.values[f]
+                    cands = [cur[:i] + (canon_rule(rule + ((f, op, float(v)),)),) + cur[i + 1:]
+                             for v in vals for op in (("==",) if kind == "bool" else ("==", "!="))]
+                for c in cands:
+                    fc = p.evaluate(c)[0]
+                    if fc > fit + 1e-12 and (best is None or fc > best[0]):
+                        best = (fc, c)
+        if best is None:
+            break
+        fit, cur = best
+    return cur
+
+
 def _polish(p: _Problem, g: Genome) -> Genome:
     for _ in range(3):
-        new = _prefer_boolean(p, _prune(p, _refine(p, g)))
+        new = _prefer_boolean(p, _prune(p, _refine(p, _specialise(p, g))))
         if new == g:
             break
         g = new

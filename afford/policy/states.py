@@ -15,6 +15,9 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
 
 from afford.config import WorldConfig
 from afford.errors import AffordError
@@ -153,3 +156,47 @@ def parse_representation(
             "got none"
         )
     return acquired
+
+
+class AcquiredRepresentation(Representation):
+    """Learned outcome conditions (eq. 6) refined by task-specific splits (paper 3.2).
+
+    The base label is the internal-state string of the learned conditions, e.g. ``11110011``.
+    Each split replaces one label L by ``L:0`` / ``L:1`` according to a rule classifier over
+    the snapshot (``:1`` is the block with the higher value or reinforcement); splits are
+    applied in the order they were made, so children can be split again (``L:1:0``).
+    """
+
+    name = "acquired"
+
+    def __init__(self, conditions: Any) -> None:
+        from afford.conditions.features import featurize
+
+        self.conditions = conditions
+        self._featurize = featurize
+        self.splits: list[tuple[str, Any]] = []  # (state label, RuleList predicting 0/1)
+
+    def add_split(self, state: str, rule_list: Any) -> tuple[str, str]:
+        self.splits.append((state, rule_list))
+        return f"{state}:0", f"{state}:1"
+
+    def labels_of_features(self, X: np.ndarray) -> list[str]:
+        """Labels from a feature matrix made by ``afford.conditions.features.featurize``."""
+        labels = np.asarray(self.conditions.state_of_features(X), dtype=object)
+        for state, rl in self.splits:
+            rows = np.flatnonzero(labels == state)
+            if rows.size == 0:
+                continue
+            pred = rl.predict(X[rows])
+            for r, p in zip(rows, pred, strict=True):
+                labels[r] = f"{state}:{int(p)}"
+        return [str(s) for s in labels]
+
+    def features(self, snapshots: Iterable[Snapshot]) -> np.ndarray:
+        return self._featurize(list(snapshots))
+
+    def label(self, snapshot: Snapshot) -> str:
+        return self.labels_of_features(self._featurize([snapshot]))[0]
+
+    def labels(self, snapshots: Iterable[Snapshot]) -> list[str]:
+        return self.labels_of_features(self._featurize(list(snapshots)))
