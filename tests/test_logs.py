@@ -44,7 +44,7 @@ def test_schemas_are_json_schema(small_log: Path) -> None:
     assert summary is not None
     topics = {ch.topic: summary.schemas[ch.schema_id] for ch in summary.channels.values()}
     assert set(topics) == set(SCHEMAS)
-    for topic, schema in topics.items():
+    for _topic, schema in topics.items():
         assert schema.encoding == "jsonschema"
         assert json.loads(schema.data)["type"] == "object"
     assert all(ch.message_encoding == "json" for ch in summary.channels.values())

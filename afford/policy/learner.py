@@ -14,8 +14,9 @@ The loop, top to bottom, once per experience:
 
 Exploration rule (the same for every representation): act greedily with respect to an
 optimistic Q in which every untried (state, action) pair is worth ``R_max / (1 - gamma)``
-(optimism in the face of uncertainty, R-max with one visit), and with probability ``epsilon``
-take a uniformly random action instead. Evaluation uses the plain estimate (untried pairs 0).
+(optimism in the face of uncertainty, R-max with one visit) and every tried pair gets a
+count-based bonus ``bonus * R_max / sqrt(n(s, a))`` at decision time; with probability
+``epsilon`` take a uniformly random action instead. Evaluation uses the plain estimate (untried pairs 0).
 """
 
 from __future__ import annotations
@@ -75,6 +76,7 @@ class LearningConfig(StrictModel):
 
     experiences: int = Field(300, ge=1, description="task experiences per run")
     epsilon: float = Field(0.1, ge=0, le=1, description="share of uniformly random actions")
+    bonus: float = Field(0.1, ge=0, description="exploration bonus * R_max / sqrt(n(s, a))")
     split: SplitConfig = Field(default_factory=SplitConfig)
 
 
@@ -100,11 +102,13 @@ class SplitRecord:
     children: tuple[str, str]
     sizes: tuple[int, int]
     rule_data: dict[str, Any] = field(default_factory=dict)
+    refits: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return {"state": self.state, "action": self.action, "kind": self.kind, "rule": self.rule,
                 "coverage": round(self.coverage, 4), "experience": self.experience,
                 "children": list(self.children), "blocks": list(self.sizes),
+                "refits": self.refits,
                 "rule_data": self.rule_data}
 
 
@@ -146,11 +150,13 @@ class Learner:
         self._Xd: list[np.ndarray] = []
         self.model = Model(ACTIONS)
         r_max = max([abs(r.reward) for r in task.rewards] + [1e-9])
+        self.r_max = r_max
         self.q_opt_value = optimistic_q(r_max, task.gamma)
         self.Q_opt: dict[str, np.ndarray] = {}
         self.Q: dict[str, np.ndarray] = {}
         self.splits: list[SplitRecord] = []
         self._rejected: dict[tuple[str, str, str], int] = {}
+        self._fitted: dict[int, int] = {}  # split index -> |E| when its classifier was fitted
         self.split_version = 0
 
     # -- labels --------------------------------------------------------------------------------
@@ -162,9 +168,16 @@ class Learner:
 
     # -- acting --------------------------------------------------------------------------------
     def act(self, state: str) -> str:
-        if self.rng.random() < self.task.learning.epsilon:
+        lc = self.task.learning
+        if self.rng.random() < lc.epsilon:
             return ACTIONS[int(self.rng.integers(len(ACTIONS)))]
-        return greedy(self.Q_opt, state, ACTIONS)
+        q = self.Q_opt.get(state)
+        if q is None:
+            return ACTIONS[0]
+        # count-based bonus on tried pairs: bonus * R_max / sqrt(n(s, a))
+        n = np.array([self.model.count(state, a) for a in ACTIONS], dtype=float)
+        bonus = np.where(n > 0, lc.bonus * self.r_max / np.sqrt(np.maximum(n, 1.0)), 0.0)
+        return greedy({state: q + bonus}, state, ACTIONS)
 
     def greedy_action(self, state: str) -> str:
         return greedy(self.Q, state, ACTIONS)
@@ -227,6 +240,54 @@ class Learner:
             pred[test] = np.asarray(res.rule_list.predict(X[test])).astype(np.int64)
         return _balanced(pred, y)
 
+    def refine_splits(self) -> bool:
+        """Refit the classifier of every split on all experiences it now covers.
+
+        A split is made as soon as the evidence suffices, often from a few dozen experiences,
+        so its threshold is coarse. As E_{a,s} grows (by ``retry_growth``), the bipartition of
+        the parent state's experiences is recomputed (eq. 13 / 14) and the symbol's classifier
+        is retrained on all of them; the labels are then recomputed. Returns whether any
+        split changed.
+        """
+        sc = self.task.learning.split
+        if not self.splits:
+            return False
+        Xs = np.vstack(self._Xs)
+        changed = False
+        rep: AcquiredRepresentation = self.rep  # type: ignore[assignment]
+        for i, rec in enumerate(self.splits):
+            before = rep.labels_of_features(Xs, upto=i)
+            idx = [j for j, (lab, e) in enumerate(zip(before, self.exps, strict=True))
+                   if lab == rec.state and e.action == rec.action]
+            if len(idx) < self._fitted.get(i, 0) * sc.retry_growth:
+                continue
+            self._fitted[i] = len(idx)
+            if rec.kind == "reinforcement":
+                t = np.array([self.exps[j].reward for j in idx])
+            else:
+                t = value_targets([self.dest_labels[j] for j in idx], self.Q,
+                                  [self.exps[j].terminated for j in idx], default=0.0)
+            bp = best_bipartition(t, sc.epsilon, kind=rec.kind)
+            if bp is None or min(bp.sizes) < sc.min_block:
+                continue
+            y = (~bp.mask).astype(np.int64)
+            rng = np.random.default_rng(int(self.rng.integers(2**31)))
+            res = evolve(Xs[idx], y, sc.ga, rng, space=SNAPSHOT_SPACE, tau=0.5, classes=[0, 1])
+            pred = np.asarray(res.rule_list.predict(Xs[idx])).astype(np.int64)
+            cov = _balanced(pred, y)
+            if cov < sc.coverage or cov <= rec.coverage - 0.02:
+                continue  # keep the current symbol unless the refit is at least as good
+            rep.replace_split(i, res.rule_list)
+            rec.rule = "; ".join(res.rule_list.lines())
+            rec.rule_data = res.rule_list.to_dict()
+            rec.coverage = cov
+            rec.refits += 1
+            changed = True
+        if changed:
+            self.split_version += 1
+            self.relabel()
+        return changed
+
     def search_split(self, n: int) -> SplitRecord | None:
         sc = self.task.learning.split
         if not self.acquired or not sc.enabled or len(self.splits) >= sc.max_splits:
@@ -258,13 +319,14 @@ class Learner:
                 y = (~bp.mask).astype(np.int64)
                 X = Xs[idx]
                 rng = np.random.default_rng(int(self.rng.integers(2**31)))
-                coverage = self._coverage(X, y, np.array([self.exps[i].episode for i in idx]), rng)
-                if coverage < sc.coverage:
-                    self._rejected[key] = len(idx)
-                    continue
+                # the classifier on all of E_{a,s}; its in-sample coverage bounds the
+                # out-of-fold one, so most hopeless candidates stop here (one GA run)
                 res = evolve(X, y, sc.ga, rng, space=SNAPSHOT_SPACE, tau=0.5, classes=[0, 1])
                 pred = np.asarray(res.rule_list.predict(X)).astype(np.int64)
-                coverage = min(coverage, _balanced(pred, y))
+                coverage = _balanced(pred, y)
+                if coverage >= sc.coverage:
+                    groups_ = np.array([self.exps[i].episode for i in idx])
+                    coverage = min(coverage, self._coverage(X, y, groups_, rng))
                 n1 = int(np.sum(pred == 1))
                 if (coverage < sc.coverage or min(n1, len(idx) - n1) < sc.min_block):
                     self._rejected[key] = len(idx)
@@ -281,6 +343,7 @@ class Learner:
         rec, rl = best[2], best[3]
         self.rep.add_split(rec.state, rl)  # type: ignore[attr-defined]
         self.splits.append(rec)
+        self._fitted[len(self.splits) - 1] = len(groups[(rec.state, rec.action)])
         self._rejected.clear()
         self.split_version += 1
         self.relabel()
@@ -392,6 +455,8 @@ def run_train_policy(world: WorldConfig, task: TrainConfig, run_dir: Path,
                     rec = None
                     if n % task.learning.split.every == 0:
                         rec = learner.search_split(n)
+                        if rec is None and learner.refine_splits():
+                            rec = learner.splits[-1]  # labels changed: recompute below
                     t3 = time.perf_counter()
                     t_sim += t2 - t1
                     t_learn += (t1 - t0) + (t3 - t2)

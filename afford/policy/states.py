@@ -180,10 +180,16 @@ class AcquiredRepresentation(Representation):
         self.splits.append((state, rule_list))
         return f"{state}:0", f"{state}:1"
 
-    def labels_of_features(self, X: np.ndarray) -> list[str]:
-        """Labels from a feature matrix made by ``afford.conditions.features.featurize``."""
+    def replace_split(self, i: int, rule_list: Any) -> None:
+        self.splits[i] = (self.splits[i][0], rule_list)
+
+    def labels_of_features(self, X: np.ndarray, upto: int | None = None) -> list[str]:
+        """Labels from a feature matrix made by ``afford.conditions.features.featurize``.
+
+        ``upto`` applies only the first ``upto`` splits (the labels before split ``upto``).
+        """
         labels = np.asarray(self.conditions.state_of_features(X), dtype=object)
-        for state, rl in self.splits:
+        for state, rl in self.splits[:upto]:
             rows = np.flatnonzero(labels == state)
             if rows.size == 0:
                 continue

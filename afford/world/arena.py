@@ -196,8 +196,7 @@ class World:
                     # Commanding the velocity directly would override the contact solver and
                     # let the robot sink into walls; remove the component into each contact.
                     normals: list[pymunk.Vec2d] = []
-                    body.each_arbiter(lambda arb: normals.append(
-                        arb.normal if arb.shapes[0] is self._robot_shape else -arb.normal))
+                    body.each_arbiter(self._collect_normal, normals)
                     for n in normals:
                         d = vx * n.x + vy * n.y
                         if d > 0.0:
@@ -210,6 +209,10 @@ class World:
         body.angular_velocity = 0.0
         p = body.position
         self.trace.append((self.t, float(p.x), float(p.y), wrap_angle(float(body.angle))))
+
+    def _collect_normal(self, arb: pymunk.Arbiter, out: list[pymunk.Vec2d]) -> None:
+        """Contact normal pointing from the robot into the other body."""
+        out.append(arb.normal if arb.shapes[0] is self._robot_shape else -arb.normal)
 
     def _clearance(self) -> float:
         """Lower bound of the free distance between the robot's surface and anything else."""

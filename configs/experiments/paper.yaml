@@ -1,0 +1,46 @@
+# The paper's comparison (section 4) as one `afford experiment` sweep: an exploration run in the
+# foraging world, outcome conditions learned from it once, then for every task, representation
+# and seed a train-policy run over those SAME conditions; plus a sparse-world run for Figure 1.
+# Relative paths are relative to this file. Mirrors afford.experiment.ExperimentConfig.
+# The default sizes finish in about 2-3 minutes on 2 cores; `--full` uses the `full:` sizes.
+name: paper                          # label of the experiment (summary title)
+
+world: ../world/foraging.yaml        # world of the exploration run and of every train-policy run
+conditions: ../conditions.yaml       # GA settings of learn-conditions (exploration and sparse logs)
+
+exploration:                         # the `afford simulate` run the conditions are learned from
+  experiences: 2000                  # experiences to log; 2000 gives every condition >= 300 examples
+  seed: 0                            # seed of the layouts and of the random policy
+  policy: random                     # random | expert; the paper explores without a task: random
+
+figure1:                             # Figure 1: find predictor convergence in a world where find can fail
+  enabled: true                      # false skips the sparse run and Figure 1
+  world: ../world/sparse.yaml        # few objects, short camera range: find often fails
+  experiences: 2000                  # experiences of the sparse exploration run
+  seed: 0                            # seed of its layouts and random policy
+
+tasks:                               # task configs learned over the same conditions (no relearning)
+  - ../tasks/forage.yaml             # the paper's task: +1 for any pick (reference: expert)
+  - ../tasks/forage-red.yaml         # +1 red, -1 other picks: needs a split on colour
+  - ../tasks/forage-circle.yaml      # +1 circles, -0.2 other picks: needs a split on shape
+
+reference:                           # per task name: representation whose mean final return is the 95% target ('best' = the best one)
+  forage: expert                     # the paper compares with the hand-designed expert space; unlisted tasks use 'best'
+
+representations:                     # compared state spaces (paper, section 4)
+  - acquired                         # learned outcome conditions + task-specific splits
+  - expert                           # the hand-designed 5-state space (forage's; only expert-style for other tasks)
+  - discretized:1                    # object attributes, sizes and distances binned to 1 mm
+  - discretized:10                   # ... 10 mm
+  - discretized:50                   # ... 50 mm
+  - discretized:100                  # ... 100 mm
+
+seeds: 5                             # seeds per (task, representation); 5 keeps the default run within 5 minutes on 2 cores
+seed_base: 0                         # seeds are seed_base .. seed_base + seeds - 1 (training layouts and exploration RNG)
+experiences: null                    # task experiences per train run; null = each task's learning.experiences (300)
+
+full:                                # `afford experiment --full`: paper-sized runs (null = keep the value above)
+  seeds: 10                          # >= 10 seeds for the mean and 95% bands
+  experiences: 500                   # long enough to report states visited at 500 experiences
+  exploration_experiences: 5000      # larger exploration log for the conditions
+  figure1_experiences: 5000          # larger sparse log for Figure 1

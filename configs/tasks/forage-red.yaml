@@ -1,0 +1,52 @@
+# Forage for red objects: a new task over the SAME learned conditions (no relearning). Picking up
+# a red object gives +1 and ends the episode; picking up any other object gives -1 and the robot
+# must `drop` it to continue. The learned vocabulary cannot see colour, so the acquired
+# representation has to discover a reinforcement-interval split (eq. 14) of the "small object
+# within reach" state by pick, on colour(x). Mirrors afford.policy.learner.TrainConfig.
+name: forage-red               # label written into run folders
+
+rewards:                       # ordered reward rules, first match wins; no match = reward 0
+  - event: picked              # picked | dropped | action (any action; action_name restricts it)
+    color: red                 # only grasping a red object matches this rule
+    reward: 1.0                # reward for grasping a red object
+  - event: picked              # every other grasp (first match wins, so red never gets here)
+    reward: -1.0               # penalty for grasping a non-red object (the robot then holds it and must drop it)
+
+terminate_when: {color: red}   # the episode ends only when a red object is held; a wrong object stays in the gripper until dropped
+gamma: 0.9                     # discount rate of eq. 9; paper silent: 0.9 makes one extra action cost 10% of the reward
+max_actions: 20                # actions per episode before truncation (learning and evaluation)
+start_holding: false           # the gripper is empty at the start (paper, section 4, assumption i)
+
+evaluation:                    # Figure 4: greedy policy on fixed episodes that are never learned from
+  every: 10                    # evaluate after every this many task experiences
+  episodes: 30                 # evaluation episodes (fixed layouts) per evaluation
+  seed: 1000000                # base seed of the evaluation layouts (distinct from training seeds)
+
+learning:
+  experiences: 300             # task experiences per run
+  epsilon: 0.1                 # exploration: share of random actions on top of optimism for untried (state, action) pairs
+  bonus: 0.1                   # exploration: tried pairs get bonus * R_max / sqrt(n(s, a)) when choosing (0.1 separates actions whose values differ by one discount step once n >~ 10)
+  split:                       # task-specific state splitting (paper 3.2, eq. 13-14)
+    enabled: true              # search for splits (acquired representation only; baselines never split)
+    epsilon: 0.05              # eq. 13/14 threshold; paper: "assigned empirically": half the 0.1 that one step of discounting (1 - gamma) takes off a reward of 1
+    min_experiences: 8         # |E_{a,s}| needed before (s, a) is examined: fewer gives spurious blocks of 1-2 experiences
+    min_block: 3               # each block (and each side the classifier predicts) must hold this many experiences
+    coverage: 0.85             # split only if the classifier over source snapshots classifies >= 85% of each block correctly (balanced, out-of-fold; chance is 50%): goto fails ~10% of the time for reasons no snapshot shows, so 0.9 rejects the real split for too long
+    folds: 4                   # coverage is measured out-of-fold (4-fold cross-validation): a rule that memorises a few experiences does not count
+    every: 5                   # search for splits every this many experiences (each search may train a few small GAs)
+    retry_growth: 1.25         # a rejected (state, action, kind) is re-examined once |E_{a,s}| grew by 25%
+    max_splits: 8              # safety bound on splits per run
+    ga:                        # GA of the split classifier (afford.conditions.ga.GAConfig): small and general
+      population: 40           # rule lists per generation
+      generations: 40          # maximum generations
+      patience: 12             # stop after this many generations without improvement
+      tournament: 3            # tournament size of parent selection
+      elite: 2                 # best rule lists copied unchanged
+      crossover: 0.6           # probability a child is made by crossover
+      random_share: 0.1        # share of fresh random rule lists each generation (paper 2.1)
+      max_rules: 2             # a split symbol is one or two rules: general, not memorised
+      max_tests: 2             # tests per rule
+      init_rules: 2            # rules in a fresh random rule list
+      rule_penalty: 0.02       # fitness cost per rule (pressure towards general rules)
+      test_penalty: 0.005      # fitness cost per test
+      refine_every: 10         # refine thresholds of the best rule list every N generations
