@@ -422,8 +422,7 @@ def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = No
     exps: dict[str, int] = {}
     files: dict[str, Path] = {}
     train: dict[tuple[str, str, int], Job] = {}
-    # acquired runs are the slowest: submit them first so the pool ends evenly
-    reps = sorted(cfg.representations, key=lambda r: r != "acquired")
+    reps = cfg.representations
     for tpath in cfg.tasks:
         task = load_task(tpath)
         n = f.experiences or cfg.experiences or task.learning.experiences
@@ -439,6 +438,9 @@ def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = No
                             "after": cond.params if rep == "acquired" else None})
                 train[(task.name, rep, s)] = j
                 stages[2].append(j)
+    # the convergence run and the acquired runs are the slowest: submit them first (stable)
+    stages[2].sort(key=lambda j: not (j.kind == "conditions"
+                                      or j.params.get("representation") == "acquired"))
     return Plan(seeds=seed_list, experiences=exps, task_files=files, stages=stages, train=train,
                 exploration=expl, conditions=cond, sparse_conditions=sparse_cond)
 

@@ -159,7 +159,12 @@ def band_figure(curves: dict[str, list[Curve]], which: str, task: str, png: Path
     ax.set_xlabel("task experiences")
     if which == "states":
         ax.set_ylabel("distinct internal states visited")
-        ax.set_yscale("symlog", linthresh=10)
+        ax.set_yscale("symlog", linthresh=2, linscale=0.5)
+        top = max((float(r[6]) for r in rows), default=1.0)
+        ticks = [t for t in (0, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
+                 if t <= 1.5 * top] or [0, 1]
+        ax.set_yticks(ticks, [str(t) for t in ticks])
+        ax.minorticks_off()
         ax.set_title(f"State space size ({task}; cf. paper Figure 3)")
     else:
         ax.set_ylabel("evaluation discounted return")
@@ -178,7 +183,7 @@ def state_graph_figure(state_space: Path, png: Path, csv_path: Path, title: str)
     probabilities; split states (children of a task-specific symbol) shaded, terminal states
     double-rimmed."""
     ss = json.loads(state_space.read_text(encoding="utf-8"))
-    states = [s for s in ss["states"]]
+    states = list(ss["states"])
     greedy = {s["label"]: s["greedy"] for s in states}
     split_children = {c for sp in ss.get("splits", []) for c in sp["children"]}
     split_parents = {sp["state"] for sp in ss.get("splits", [])}
@@ -193,7 +198,7 @@ def state_graph_figure(state_space: Path, png: Path, csv_path: Path, title: str)
         pos[lab] = (math.cos(ang), math.sin(ang))
     plt = _plt()
     fig, ax = plt.subplots(figsize=(9, 9))
-    rad = 0.11
+    rad = 0.135
     for t in edges:
         a, b = pos.get(t["src"]), pos.get(t["dest"])
         if a is None or b is None or t["prob"] < 0.02:
@@ -206,7 +211,7 @@ def state_graph_figure(state_space: Path, png: Path, csv_path: Path, title: str)
             continue
         ax.annotate("", xy=b, xytext=a,
                     arrowprops={"arrowstyle": "-|>", "color": "0.4", "lw": 0.6 + 2.4 * t["prob"],
-                                "shrinkA": 30, "shrinkB": 30,
+                                "shrinkA": 36, "shrinkB": 36,
                                 "connectionstyle": "arc3,rad=0.12"})
         mx, my = (a[0] + b[0]) / 2, (a[1] + b[1]) / 2
         # offset the label to the side of the arc
@@ -222,7 +227,7 @@ def state_graph_figure(state_space: Path, png: Path, csv_path: Path, title: str)
         ax.add_patch(plt.Circle((x, y), rad, fc=fc, ec="k", lw=1.2, zorder=3))
         if lab in terminal:
             ax.add_patch(plt.Circle((x, y), rad * 1.18, fill=False, ec="k", lw=1.2, zorder=3))
-        ax.text(x, y + 0.025, lab, ha="center", va="center", fontsize=7, zorder=4,
+        ax.text(x, y + 0.03, lab, ha="center", va="center", fontsize=6.5, zorder=4,
                 family="monospace")
         ax.text(x, y - 0.035, f"{greedy[lab]}  V={vmap[lab]:.2f}", ha="center", va="center",
                 fontsize=6.5, zorder=4)
@@ -261,7 +266,8 @@ class RepSummary:
     states_at_500: float | None
 
 
-def summarize_task(task: str, curves: dict[str, list[Curve]], splits: dict[str, list[list[dict]]],
+def summarize_task(task: str, curves: dict[str, list[Curve]],
+                   splits: dict[str, list[list[dict[str, Any]]]],
                    reference_rep: str) -> tuple[list[RepSummary], str]:
     """Per-representation summary of one task; returns (rows, name of the reference)."""
     finals = {rep: mean_ci([float(c.returns[-1]) for c in cs])[0]
@@ -326,7 +332,7 @@ def write_figures_and_summary(plan: Plan, run_dir: Path, cfg: ExperimentConfig,
     tasks = list(plan.experiences)
     for task in tasks:
         curves: dict[str, list[Curve]] = {}
-        splits: dict[str, list[list[dict]]] = {}
+        splits: dict[str, list[list[dict[str, Any]]]] = {}
         for rep in cfg.representations:
             curves[rep], splits[rep] = [], []
             for s in plan.seeds:
@@ -394,11 +400,15 @@ def write_figures_and_summary(plan: Plan, run_dir: Path, cfg: ExperimentConfig,
     return out
 
 
-def _graph_seed(plan: Plan, task: str, splits: list[list[dict]]) -> int:
-    """The first seed whose acquired run split a state by a rule on size (the paper's split),
+def _graph_seed(plan: Plan, task: str, splits: list[list[dict[str, Any]]]) -> int:
+    """For ``forage`` the first seed whose acquired run split a state by a rule on size (the
+    paper's split); for other tasks the first seed with a reinforcement-interval split (eq. 14);
     else the first seed with any split, else the first seed."""
+    def wanted(x: dict[str, Any]) -> bool:
+        return "size(" in x["rule"] if task == "forage" else x["kind"] == "reinforcement"
+
     for s, sp in zip(plan.seeds, splits, strict=True):
-        if any("size(" in x["rule"] for x in sp):
+        if any(wanted(x) for x in sp):
             return s
     for s, sp in zip(plan.seeds, splits, strict=True):
         if sp:
@@ -436,7 +446,7 @@ def summary_table(rows: list[RepSummary]) -> Table:
     t = Table(title="afford experiment summary")
     for c in ("task", "representation", "final return (95% CI)", "exp. to 95%", "states",
               "split"):
-        t.add_column(c)
+        t.add_column(c, no_wrap=True)
     for r in rows:
         t.add_row(r.task, r.representation,
                   f"{r.final_return:.3f} ({r.final_ci_low:.3f}..{r.final_ci_high:.3f})",

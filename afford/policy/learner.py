@@ -146,8 +146,10 @@ class Learner:
         self.exps: list[Experience] = []
         self.src_labels: list[str] = []
         self.dest_labels: list[str] = []
-        self._Xs: list[np.ndarray] = []  # feature rows (acquired only), for relabelling
-        self._Xd: list[np.ndarray] = []
+        # feature rows of sources / destinations (acquired only), grown by doubling
+        self._Xs_buf = np.zeros((0, 0))
+        self._Xd_buf = np.zeros((0, 0))
+        self._nx = 0
         self.model = Model(ACTIONS)
         r_max = max([abs(r.reward) for r in task.rewards] + [1e-9])
         self.r_max = r_max
@@ -189,18 +191,29 @@ class Learner:
         self.src_labels.append(exp.src_state)
         self.dest_labels.append(exp.dest_state)
         if xs is not None and xd is not None:
-            self._Xs.append(xs)
-            self._Xd.append(xd)
+            if self._nx == self._Xs_buf.shape[0]:
+                cap = max(64, 2 * self._nx)
+                for name in ("_Xs_buf", "_Xd_buf"):
+                    old = getattr(self, name)
+                    new = np.zeros((cap, xs.shape[0]))
+                    if self._nx:
+                        new[: self._nx] = old[: self._nx]
+                    setattr(self, name, new)
+            self._Xs_buf[self._nx] = xs
+            self._Xd_buf[self._nx] = xd
+            self._nx += 1
         self.model.add(exp.src_state, exp.action, exp.reward, exp.dest_state, exp.terminated)
 
     def plan(self) -> None:
         g = self.task.gamma
-        self.Q_opt = value_iteration(self.model, g, unknown_q=self.q_opt_value, init=self.Q_opt)
-        self.Q = value_iteration(self.model, g, unknown_q=0.0, init=self.Q)
+        # tol 1e-6: far below every threshold that reads Q (epsilon 0.05, action gaps ~0.05)
+        self.Q_opt = value_iteration(self.model, g, unknown_q=self.q_opt_value, init=self.Q_opt,
+                                     tol=1e-6)
+        self.Q = value_iteration(self.model, g, unknown_q=0.0, init=self.Q, tol=1e-6)
 
     def relabel(self) -> None:
         """After a split: recompute every experience's labels and rebuild the model."""
-        Xs, Xd = np.vstack(self._Xs), np.vstack(self._Xd)
+        Xs, Xd = self._Xs_buf[: self._nx], self._Xd_buf[: self._nx]
         self.src_labels = self.rep.labels_of_features(Xs)  # type: ignore[attr-defined]
         self.dest_labels = self.rep.labels_of_features(Xd)  # type: ignore[attr-defined]
         self.model.clear()
@@ -252,7 +265,7 @@ class Learner:
         sc = self.task.learning.split
         if not self.splits:
             return False
-        Xs = np.vstack(self._Xs)
+        Xs = self._Xs_buf[: self._nx]
         changed = False
         rep: AcquiredRepresentation = self.rep  # type: ignore[assignment]
         for i, rec in enumerate(self.splits):
@@ -295,22 +308,21 @@ class Learner:
         groups: dict[tuple[str, str], list[int]] = {}
         for i, (s, e) in enumerate(zip(self.src_labels, self.exps, strict=True)):
             groups.setdefault((s, e.action), []).append(i)
-        Xs = np.vstack(self._Xs)
+        Xs = self._Xs_buf[: self._nx]
         best: tuple[float, float, SplitRecord, Any] | None = None
+        V = {q: float(np.max(row)) for q, row in self.Q.items()}
         for (s, a), idx in sorted(groups.items()):
             if len(idx) < sc.min_experiences:
                 continue
-            rewards = np.array([self.exps[i].reward for i in idx])
-            term = [self.exps[i].terminated for i in idx]
-            targets = {
-                "reinforcement": rewards,  # eq. 14: r(e)
-                "value": value_targets([self.dest_labels[i] for i in idx], self.Q, term,
-                                       default=0.0),  # eq. 13: max_b Q(dest(e), b)
-            }
-            for kind, t in targets.items():
+            for kind in ("reinforcement", "value"):
                 key = (s, a, kind)
                 if key in self._rejected and len(idx) < self._rejected[key] * sc.retry_growth:
                     continue
+                if kind == "reinforcement":
+                    t = np.array([self.exps[i].reward for i in idx])  # eq. 14: r(e)
+                else:  # eq. 13: max_b Q(dest(e), b), 0 after the episode ended
+                    t = np.array([0.0 if self.exps[i].terminated
+                                  else V.get(self.dest_labels[i], 0.0) for i in idx])
                 bp = best_bipartition(t, sc.epsilon, kind=kind)
                 if bp is None or min(bp.sizes) < sc.min_block:
                     self._rejected[key] = len(idx)
@@ -335,7 +347,10 @@ class Learner:
                                   rule="; ".join(res.rule_list.lines()), coverage=coverage,
                                   experience=n, children=(f"{s}:0", f"{s}:1"),
                                   sizes=(len(idx) - n1, n1), rule_data=res.rule_list.to_dict())
-                score = (coverage, -bp.sum_var)
+                # prefer the better-separated candidate; among equals, reinforcement splits
+                # (eq. 14: the immediate outcome differs) before value splits (eq. 13)
+                score = (round(coverage, 2) + (0.005 if kind == "reinforcement" else 0.0),
+                         -bp.sum_var)
                 if best is None or score > best[:2]:
                     best = (score[0], score[1], rec, res.rule_list)
         if best is None:

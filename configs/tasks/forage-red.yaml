@@ -23,23 +23,23 @@ evaluation:                    # Figure 4: greedy policy on fixed episodes that 
   seed: 1000000                # base seed of the evaluation layouts (distinct from training seeds)
 
 learning:
-  experiences: 300             # task experiences per run
-  epsilon: 0.1                 # exploration: share of random actions on top of optimism for untried (state, action) pairs
-  bonus: 0.1                   # exploration: tried pairs get bonus * R_max / sqrt(n(s, a)) when choosing (0.1 separates actions whose values differ by one discount step once n >~ 10)
+  experiences: 500             # task experiences per run: a -1 for most picks makes the agent stop picking early, so evidence for the colour split accumulates slowly
+  epsilon: 0.3                 # exploration: more random actions than forage (0.1): with -1 for 3 of 4 picks the greedy policy soon avoids pick, and only random picks collect the experiences the colour split needs
+  bonus: 0.3                   # exploration: tried pairs get bonus * R_max / sqrt(n(s, a)) when choosing (0.3: an action whose estimate is 0.1 low is still retried until n ~ 10)
   split:                       # task-specific state splitting (paper 3.2, eq. 13-14)
     enabled: true              # search for splits (acquired representation only; baselines never split)
     epsilon: 0.05              # eq. 13/14 threshold; paper: "assigned empirically": half the 0.1 that one step of discounting (1 - gamma) takes off a reward of 1
     min_experiences: 8         # |E_{a,s}| needed before (s, a) is examined: fewer gives spurious blocks of 1-2 experiences
-    min_block: 3               # each block (and each side the classifier predicts) must hold this many experiences
+    min_block: 2               # each block must hold this many experiences; 2 (forage: 3): red picks end the episode, so red experiences are rare
     coverage: 0.85             # split only if the classifier over source snapshots classifies >= 85% of each block correctly (balanced, out-of-fold; chance is 50%): goto fails ~10% of the time for reasons no snapshot shows, so 0.9 rejects the real split for too long
-    folds: 4                   # coverage is measured out-of-fold (4-fold cross-validation): a rule that memorises a few experiences does not count
+    folds: 5                   # coverage is measured out-of-fold, folds = whole episodes (5-fold; leave-one-episode-out when fewer episodes): a rule that memorises a few experiences or one layout does not count
     every: 5                   # search for splits every this many experiences (each search may train a few small GAs)
     retry_growth: 1.25         # a rejected (state, action, kind) is re-examined once |E_{a,s}| grew by 25%
     max_splits: 8              # safety bound on splits per run
     ga:                        # GA of the split classifier (afford.conditions.ga.GAConfig): small and general
-      population: 40           # rule lists per generation
-      generations: 40          # maximum generations
-      patience: 12             # stop after this many generations without improvement
+      population: 30           # rule lists per generation
+      generations: 30          # maximum generations (a split rule has at most 2 x 2 tests: converges fast)
+      patience: 8              # stop after this many generations without improvement
       tournament: 3            # tournament size of parent selection
       elite: 2                 # best rule lists copied unchanged
       crossover: 0.6           # probability a child is made by crossover

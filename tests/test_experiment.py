@@ -1,0 +1,203 @@
+"""``afford experiment``: a tiny sweep end to end, resume, figures, summary, config errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from afford.cli import app
+from afford.config import CONFIG_DIR
+from afford.errors import ConfigError
+from afford.experiment import (
+    DONE,
+    ExperimentResult,
+    LocalProcessBackend,
+    SerialBackend,
+    is_done,
+    load_experiment,
+    run_experiment,
+)
+from afford.figures import experiences_to_reach, mean_ci, read_curve
+
+J = TypeVar("J")
+R = TypeVar("R")
+
+
+class CountingBackend(SerialBackend):
+    """Serial backend that counts the jobs it was asked to run."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def map(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[R]:
+        self.count += len(jobs)
+        return super().map(fn, jobs)
+
+
+def _tiny_config(tmp: Path) -> Path:
+    task = yaml.safe_load((CONFIG_DIR / "tasks" / "forage.yaml").read_text())
+    task["evaluation"] = {"every": 5, "episodes": 3, "seed": 1000000}
+    task["learning"]["experiences"] = 15
+    (tmp / "tiny-task.yaml").write_text(yaml.safe_dump(task))
+    cfg = {
+        "name": "tiny",
+        "world": str(CONFIG_DIR / "world" / "foraging.yaml"),
+        "conditions": str(CONFIG_DIR / "conditions.yaml"),
+        "exploration": {"experiences": 250, "seed": 0},
+        "figure1": {"enabled": True, "world": str(CONFIG_DIR / "world" / "sparse.yaml"),
+                    "experiences": 150, "seed": 0},
+        "tasks": ["tiny-task.yaml"],  # relative to the config file
+        "reference": {"forage": "expert"},
+        "representations": ["acquired", "expert"],
+        "seeds": 2,
+        "experiences": None,
+    }
+    p = tmp / "tiny.yaml"
+    p.write_text(yaml.safe_dump(cfg))
+    return p
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, ExperimentResult]:
+    tmp = tmp_path_factory.mktemp("exp")
+    cfg_path = _tiny_config(tmp)
+    out = tmp / "out"
+    backend = LocalProcessBackend(2)
+    try:
+        res = run_experiment(load_experiment(cfg_path), out, backend=backend, progress=False)
+    finally:
+        backend.close()
+    return cfg_path, out, res
+
+
+def test_pipeline_end_to_end(tiny_run: tuple[Path, Path, ExperimentResult]) -> None:
+    _, out, res = tiny_run
+    # 2 simulate + 2 conditions + 2 reps x 2 seeds train jobs
+    assert res.ran == 8 and res.skipped == 0
+    assert all(r.ok for r in res.results)
+    for job in res.plan.jobs:
+        assert is_done(job), job.name
+    run = out / "jobs" / "train" / "forage" / "acquired" / "seed-1"
+    for f in ("learning_curve.csv", "state_space.json", "policy.yaml", "config.yaml",
+              "experiences.mcap", DONE):
+        assert (run / f).stat().st_size > 0, f
+    assert (out / "jobs" / "conditions" / "conditions.yaml").is_file()
+    assert (out / "experiment.yaml").is_file()
+
+
+def test_figures_are_written(tiny_run: tuple[Path, Path, ExperimentResult]) -> None:
+    _, out, _ = tiny_run
+    figs = out / "figures"
+    for name in ("fig1_convergence", "fig3_states_forage", "fig4_return_forage",
+                 "state_graph_forage"):
+        for ext in ("png", "csv"):
+            p = figs / f"{name}.{ext}"
+            assert p.is_file() and p.stat().st_size > 0, p
+        assert (figs / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "summary.md").read_text().startswith("# afford experiment `tiny`")
+
+
+def test_summary_matches_csvs(tiny_run: tuple[Path, Path, ExperimentResult]) -> None:
+    _, out, res = tiny_run
+    with (out / "summary.csv").open() as f:
+        rows = {r["representation"]: r for r in csv.DictReader(f)}
+    assert set(rows) == {"acquired", "expert"}
+    curves = {rep: [read_curve(out / "jobs" / "train" / "forage" / rep / f"seed-{s}"
+                               / "learning_curve.csv") for s in res.plan.seeds]
+              for rep in rows}
+    ref = float(np.mean([c.returns[-1] for c in curves["expert"]]))
+    for rep, row in rows.items():
+        finals = [float(c.returns[-1]) for c in curves[rep]]
+        m, lo, hi = mean_ci(finals)
+        assert float(row["final_return"]) == pytest.approx(m, abs=1e-6)
+        assert float(row["final_ci_low"]) == pytest.approx(lo, abs=1e-6)
+        assert float(row["final_ci_high"]) == pytest.approx(hi, abs=1e-6)
+        assert float(row["reference_return"]) == pytest.approx(ref, abs=1e-6)
+        states = np.mean([c.states[-1] for c in curves[rep]])
+        assert float(row["states_final"]) == pytest.approx(states, abs=1e-6)
+        reach = [experiences_to_reach(c, 0.95 * ref) for c in curves[rep]] if ref > 0 else []
+        got = [r for r in reach if r is not None]
+        assert int(row["seeds_reached_95"]) == len(got)
+        if got:
+            assert float(row["experiences_to_95"]) == pytest.approx(np.mean(got))
+        else:
+            assert row["experiences_to_95"] == ""
+        splits = [json.loads((out / "jobs" / "train" / "forage" / rep / f"seed-{s}"
+                              / "state_space.json").read_text())["splits"]
+                  for s in res.plan.seeds]
+        assert float(row["split_share"]) == pytest.approx(np.mean([len(s) > 0 for s in splits]))
+    # the figure CSV's last mean equals the mean of the final returns
+    with (out / "figures" / "fig4_return_forage.csv").open() as f:
+        fig = [r for r in csv.DictReader(f) if r["representation"] == "expert"]
+    assert float(fig[-1]["mean"]) == pytest.approx(ref, abs=1e-6)
+    md = (out / "summary.md").read_text()
+    assert f"{float(rows['expert']['final_return']):.3f}" in md
+
+
+def test_resume_skips_finished_jobs(tiny_run: tuple[Path, Path, ExperimentResult]) -> None:
+    cfg_path, out, res = tiny_run
+    markers = {j.name: (j.path / DONE).stat().st_mtime_ns for j in res.plan.jobs}
+    backend = CountingBackend()
+    again = run_experiment(load_experiment(cfg_path), out, backend=backend, progress=False)
+    assert backend.count == 0 and again.ran == 0 and again.skipped == len(res.plan.jobs)
+    assert {j.name: (j.path / DONE).stat().st_mtime_ns for j in res.plan.jobs} == markers
+    # an interrupted job (no done marker) is run again, and only that one
+    victim = res.plan.train[("forage", "expert", 1)]
+    (victim.path / DONE).unlink()
+    backend = CountingBackend()
+    third = run_experiment(load_experiment(cfg_path), out, backend=backend, progress=False)
+    assert backend.count == 1 and third.ran == 1
+    assert is_done(victim)
+
+
+def test_curve_helpers() -> None:
+    from afford.figures import Curve
+
+    c = Curve(np.array([0, 10, 20, 30]), np.array([1, 2, 3, 3]), np.array([0.0, 0.9, 0.5, 0.9]),
+              np.zeros(4, dtype=int))
+    assert experiences_to_reach(c, 0.8) == 30  # the dip at 20 does not count as reached at 10
+    assert experiences_to_reach(c, 0.95) is None
+    assert experiences_to_reach(c, 0.0) == 0
+    m, lo, hi = mean_ci([1.0, 1.0])
+    assert m == lo == hi == 1.0
+
+
+def _bad(tmp_path: Path, data: dict[str, Any]) -> Path:
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+@pytest.mark.parametrize(("data", "match"), [
+    ({"seeds": 0}, r"bad\.yaml: key 'seeds'"),
+    ({"representations": ["acquired", "discretized:x"]}, r"key 'representations'"),
+    ({"sedes": 3}, r"unknown key 'sedes'"),
+    ({"tasks": ["no-such-task.yaml"]}, r"no-such-task\.yaml: config file not found"),
+    ({"reference": {"nope": "expert"}}, r"reference\.nope"),
+])
+def test_bad_config_one_line_error(tmp_path: Path, data: dict[str, Any], match: str) -> None:
+    with pytest.raises(ConfigError, match=match) as e:
+        load_experiment(_bad(tmp_path, data))
+    assert "\n" not in str(e.value)
+
+
+def test_cli_bad_config_exits_2(tmp_path: Path) -> None:
+    p = _bad(tmp_path, {"seeds": "many"})
+    result = CliRunner().invoke(app, ["experiment", str(p), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    assert "key 'seeds'" in result.output
+
+
+def test_default_config_loads() -> None:
+    cfg = load_experiment(CONFIG_DIR / "experiments" / "paper.yaml")
+    assert {"acquired", "expert"} <= set(cfg.representations)
+    assert cfg.full.seeds is not None and cfg.full.seeds >= 10
+    assert all(t.is_file() for t in cfg.tasks)

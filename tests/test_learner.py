@@ -1,0 +1,446 @@
+"""Online task learning (afford.policy.learner): splits, relabelling, determinism, errors, CLI.
+
+The split tests build a :class:`Learner` over a hand-made :class:`Conditions` whose base states
+are fixed by three simple conditions (visible, distance <= 100, holding), and feed synthetic
+experiences whose value or reward depends on a property the base states do not see.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from afford.cli import app
+from afford.conditions.features import SNAPSHOT_SPACE
+from afford.conditions.ga import GAConfig
+from afford.conditions.learn import (
+    CONDITION_NAMES,
+    Condition,
+    Conditions,
+    ConditionsConfig,
+    Scores,
+    learn_conditions,
+)
+from afford.conditions.rules import Rule, RuleList, make_test
+from afford.config import WorldConfig
+from afford.errors import AffordError, ConfigError
+from afford.logs import read_log
+from afford.policy.learner import Learner, TrainConfig, load_task, run_train_policy
+from afford.policy.states import AcquiredRepresentation
+from afford.types import COLORS, Experience, HeldObject, Pose, SeenObject, Snapshot
+
+ROOT = Path(__file__).resolve().parent.parent
+FORAGE_TASK = ROOT / "configs" / "tasks" / "forage.yaml"
+runner = CliRunner()
+
+
+# ---------------------------------------------------------------------------------------------
+# hand-made conditions and synthetic experiences
+# ---------------------------------------------------------------------------------------------
+def _rule(feature: str, op: str, value: float) -> RuleList:
+    test = make_test(SNAPSHOT_SPACE, SNAPSHOT_SPACE.index(feature), op, value)
+    return RuleList((Rule((test,), "success"),), "failure")
+
+
+def hand_conditions() -> Conditions:
+    """find.pre = visible(x), pick.pre = distance(x) <= 100, drop.pre = holding(x), rest constant.
+
+    Base states: FAR (visible, far), NEAR (visible, distance <= 100), NONE (nothing visible),
+    HOLD (holding, nothing visible).
+    """
+    rls = {n: RuleList((), "success") for n in CONDITION_NAMES}
+    rls["find.pre"] = _rule("visible", "==", 1.0)
+    rls["pick.pre"] = _rule("distance", "<=", 100.0)
+    rls["drop.pre"] = _rule("holding", "==", 1.0)
+    sc = Scores(0, None, 0.0, 0.0)
+    return Conditions({n: Condition(n, rl, sc, sc) for n, rl in rls.items()})
+
+
+def snap(size: float | None = None, dist: float = 1000.0, color: str = "red",
+         holding: bool = False) -> Snapshot:
+    vis = () if size is None else (SeenObject(0, color, "circle", float(size), float(dist), 0.0),)
+    held = HeldObject(1, color, "circle", 150.0) if holding else None
+    return Snapshot(0.0, Pose(0.0, 0.0, 0.0), (1000.0,) * 8, holding, held, vis)
+
+
+def feed(learner: Learner, exp: Experience) -> None:
+    """Label an experience under the learner's representation and add it (as run_train_policy)."""
+    src, xs = learner.label(exp.src)
+    dest, xd = learner.label(exp.dest)
+    e = Experience(exp.episode, exp.step, exp.action, exp.outcome, exp.degree, exp.reward,
+                   exp.src, exp.dest, exp.t_start, exp.t_end, exp.terminated, exp.truncated,
+                   src_state=src, dest_state=dest)
+    learner.add(e, xs, xd)
+
+
+def exp(episode: int, step: int, action: str, reward: float, src: Snapshot, dest: Snapshot,
+        terminated: bool = False) -> Experience:
+    return Experience(episode, step, action, "success", 1.0, reward, src, dest, 0.0, 1.0,
+                      terminated, False)
+
+
+@pytest.fixture()
+def rep() -> AcquiredRepresentation:
+    return AcquiredRepresentation(hand_conditions())
+
+
+def size_learner(rep: AcquiredRepresentation, seed: int, n: int = 40) -> tuple[Learner, list[float]]:
+    """goto from FAR leads to NEAR (where pick earns 1) iff the object's size <= 250, else to
+    NONE (value 0): the value of goto in FAR depends on a size the base state does not see."""
+    learner = Learner(rep, TrainConfig(), np.random.default_rng(seed))
+    rng = np.random.default_rng(seed + 100)
+    sizes = []
+    for ep in range(n):
+        size = float(rng.uniform(100, 400))
+        color = COLORS[int(rng.integers(4))]
+        sizes.append(size)
+        src = snap(size, 1000.0, color)
+        if size <= 250:
+            near = snap(size, 50.0, color)
+            feed(learner, exp(ep, 0, "goto", 0.0, src, near))
+            feed(learner, exp(ep, 1, "pick", 1.0, near, snap(None, holding=True), terminated=True))
+        else:
+            feed(learner, exp(ep, 0, "goto", 0.0, src, snap(None)))
+    learner.plan()
+    return learner, sizes
+
+
+def test_hand_conditions_states(rep: AcquiredRepresentation) -> None:
+    labels = {rep.label(snap(200)), rep.label(snap(200, 50)), rep.label(snap(None)),
+              rep.label(snap(None, holding=True))}
+    assert len(labels) == 4
+    assert rep.label(snap(150)) == rep.label(snap(350))  # size is invisible to the base states
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_value_split_on_hidden_size(rep: AcquiredRepresentation, seed: int) -> None:
+    learner, _ = size_learner(rep, seed)
+    far = rep.label(snap(200))
+    rec = learner.search_split(len(learner.exps))
+    assert rec is not None
+    assert (rec.state, rec.action, rec.kind) == (far, "goto", "value")
+    assert rec.children == (f"{far}:0", f"{far}:1")
+    assert "size(x)" in rec.rule
+    thresholds = [float(t) for t in re.findall(r"size\(x\) (?:<=|>) ([0-9.]+)", rec.rule)]
+    assert thresholds and all(abs(t - 250) <= 0.15 * 250 for t in thresholds), rec.rule
+    assert rec.coverage >= learner.task.learning.split.coverage
+    # children by size: the higher-value block (small objects) is ':1'
+    for size in (110, 180, 230):
+        assert rep.label(snap(size)) == f"{far}:1"
+    for size in (290, 330, 390):
+        assert rep.label(snap(size)) == f"{far}:0"
+    # other states are unaffected
+    assert rep.label(snap(200, 50)) == rep.label(snap(350, 50)) == learner.label(snap(120, 50))[0]
+    assert ":" not in rep.label(snap(200, 50))
+
+
+def test_relabel_after_split(rep: AcquiredRepresentation) -> None:
+    learner, _ = size_learner(rep, 0)
+    far = rep.label(snap(200))
+    n_goto = sum(e.action == "goto" for e in learner.exps)
+    assert learner.model.count(far, "goto") == n_goto
+    v = learner.split_version
+    rec = learner.search_split(len(learner.exps))
+    assert rec is not None and learner.split_version == v + 1
+    # every past experience's labels are recomputed
+    for e, s, d in zip(learner.exps, learner.src_labels, learner.dest_labels, strict=True):
+        assert s == learner.label(e.src)[0]
+        assert d == learner.label(e.dest)[0]
+        if e.action == "goto":
+            small = e.src.closest.size <= 250  # type: ignore[union-attr]
+            assert s == f"{far}:{int(small)}"
+    # the model is rebuilt: no counts under the old label, the children hold them all
+    assert far not in learner.model.states()
+    assert not learner.model.tried(far, "goto")
+    c0, c1 = learner.model.count(f"{far}:0", "goto"), learner.model.count(f"{far}:1", "goto")
+    assert c0 + c1 == n_goto and c0 > 0 and c1 > 0
+    # re-planned over the new states: the small-object child is worth more
+    assert np.max(learner.Q[f"{far}:1"]) > np.max(learner.Q[f"{far}:0"]) + 0.5
+
+
+def test_reinforcement_split_on_colour(rep: AcquiredRepresentation) -> None:
+    """eq. 14: pick in NEAR gives +1 for a red object, -1 otherwise -> split by color(x) == red."""
+    task = TrainConfig(rewards=[{"event": "picked", "color": "red", "reward": 1.0},
+                                {"event": "picked", "reward": -1.0}])
+    learner = Learner(rep, task, np.random.default_rng(3))
+    rng = np.random.default_rng(4)
+    for ep in range(40):
+        color = COLORS[ep % 4] if ep < 8 else COLORS[int(rng.integers(4))]
+        src = snap(float(rng.uniform(100, 250)), 50.0, color)
+        r = 1.0 if color == "red" else -1.0
+        feed(learner, exp(ep, 0, "pick", r, src, snap(None, holding=True, color=color),
+                          terminated=True))
+    learner.plan()
+    near = rep.label(snap(200, 50))
+    rec = learner.search_split(len(learner.exps))
+    assert rec is not None
+    assert (rec.state, rec.action, rec.kind) == (near, "pick", "reinforcement")
+    assert "color(x)" in rec.rule and "red" in rec.rule, rec.rule
+    assert rep.label(snap(200, 50, "red")) == f"{near}:1"
+    for c in ("green", "blue", "yellow"):
+        assert rep.label(snap(200, 50, c)) == f"{near}:0"
+    assert learner.model.R(f"{near}:1", "pick") == pytest.approx(1.0)
+    assert learner.model.R(f"{near}:0", "pick") == pytest.approx(-1.0)
+
+
+def test_no_split_without_evidence(rep: AcquiredRepresentation) -> None:
+    """goto always leads to NEAR: no value difference, no split; fewer than min_experiences
+    experiences are never examined."""
+    learner = Learner(rep, TrainConfig(), np.random.default_rng(0))
+    for ep in range(5):
+        feed(learner, exp(ep, 0, "goto", 0.0, snap(100 + 60 * ep), snap(100, 50)))
+    learner.plan()
+    assert learner.search_split(5) is None
+    for ep in range(5, 30):
+        feed(learner, exp(ep, 0, "goto", 0.0, snap(100 + 10 * ep), snap(100, 50)))
+    learner.plan()
+    assert learner.search_split(30) is None
+    assert learner.splits == [] and learner.split_version == 0
+
+
+# ---------------------------------------------------------------------------------------------
+# whole runs
+# ---------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def conditions_file(tmp_path_factory: pytest.TempPathFactory, foraging: WorldConfig) -> Path:
+    """Conditions learned quickly from a short random-policy log."""
+    from afford.simulate import run_simulate
+
+    d = tmp_path_factory.mktemp("cond")
+    run_simulate(foraging, d / "sim", experiences=400, seed=5, progress=False)
+    exps = read_log(d / "sim").experiences
+    cfg = ConditionsConfig(ga=GAConfig(population=30, generations=40, patience=10))
+    conds = learn_conditions(exps, cfg, np.random.default_rng(0))
+    return conds.save(d / "conditions.yaml")
+
+
+@pytest.fixture(scope="module")
+def small_task() -> TrainConfig:
+    task = load_task(FORAGE_TASK).model_copy(deep=True)
+    task.evaluation.episodes = 3
+    task.evaluation.every = 20
+    return task
+
+
+def _state_space(d: Path) -> dict:
+    ss = json.loads((d / "state_space.json").read_text())
+    ss.pop("timing")
+    return ss
+
+
+@pytest.mark.parametrize(("representation", "n", "seed"), [("expert", 40, 11),
+                                                            ("acquired", 80, 3)])
+def test_run_is_deterministic(tmp_path: Path, foraging: WorldConfig, small_task: TrainConfig,
+                              conditions_file: Path, representation: str, n: int,
+                              seed: int) -> None:
+    dirs = [tmp_path / "a", tmp_path / "b"]
+    results = [run_train_policy(foraging, small_task, d, representation=representation,
+                                conditions=conditions_file, experiences=n, seed=seed,
+                                progress=False, log_experiences=True) for d in dirs]
+    if representation == "acquired":
+        assert results[0].splits, "this seed splits: determinism covers the split search too"
+    a, b = dirs
+    for name in ("learning_curve.csv", "policy.yaml", "config.yaml"):
+        assert (a / name).read_text() == (b / name).read_text(), name
+    assert _state_space(a) == _state_space(b)
+    ea, eb = read_log(a).experiences, read_log(b).experiences
+    assert len(ea) == n
+    assert [e.to_dict() for e in ea] == [e.to_dict() for e in eb]
+    assert [r.to_dict() for r in results[0].splits] == [r.to_dict() for r in results[1].splits]
+    # a different seed gives a different run
+    c = tmp_path / "c"
+    run_train_policy(foraging, small_task, c, representation=representation,
+                     conditions=conditions_file, experiences=n, seed=seed + 1, progress=False)
+    assert [e.to_dict() for e in read_log(c).experiences] != [e.to_dict() for e in ea]
+
+
+def test_terminal_experiences_end_episodes(tmp_path: Path, foraging: WorldConfig,
+                                           small_task: TrainConfig) -> None:
+    run_train_policy(foraging, small_task, tmp_path, representation="expert", experiences=80,
+                     seed=2, progress=False)
+    exps = read_log(tmp_path).experiences
+    assert len(exps) == 80
+    rewarded = [e for e in exps if e.reward == 1.0]
+    assert rewarded, "the expert representation should pick something in 80 experiences"
+    last_step: dict[int, int] = {}
+    for e in exps:
+        last_step[e.episode] = max(last_step.get(e.episode, -1), e.step)
+    for e in rewarded:
+        assert e.terminated and not e.truncated
+        assert e.step == last_step[e.episode], (e.episode, e.step)
+    # forage: termination == holding an object == the pick reward
+    for e in exps:
+        assert e.terminated == (e.reward == 1.0) == e.dest.holding
+    # episodes are consecutive and steps count from 0 in each
+    prev = None
+    for e in exps:
+        if prev is not None and e.episode != prev.episode:
+            assert e.episode == prev.episode + 1 and e.step == 0
+            assert prev.terminated or prev.truncated
+        prev = e
+
+
+def test_curve_and_outputs_consistent(tmp_path: Path, foraging: WorldConfig,
+                                      small_task: TrainConfig) -> None:
+    res = run_train_policy(foraging, small_task, tmp_path, representation="discretized:50",
+                           experiences=45, seed=0, progress=False)
+    assert [c.experiences for c in res.curve] == [0, 20, 40, 45]
+    assert res.splits == []  # baselines never split
+    ss = json.loads((tmp_path / "state_space.json").read_text())
+    assert ss["representation"] == "discretized:50"
+    assert set(ss["timing"]) == {"simulation_s", "learning_s", "evaluation_s"}
+    exps = read_log(tmp_path).experiences
+    visits = {s["label"]: s["visits"] for s in ss["states"]}
+    for e in exps:
+        assert e.src_state in visits and e.dest_state in visits
+    assert sum(visits.values()) == len(exps)
+
+
+# ---------------------------------------------------------------------------------------------
+# errors
+# ---------------------------------------------------------------------------------------------
+def test_acquired_needs_conditions(tmp_path: Path, foraging: WorldConfig,
+                                   small_task: TrainConfig) -> None:
+    with pytest.raises(AffordError, match="--conditions: required for representation 'acquired'"):
+        run_train_policy(foraging, small_task, tmp_path / "r", representation="acquired",
+                         experiences=5, progress=False)
+
+
+def test_conditions_of_other_action_set(tmp_path: Path, foraging: WorldConfig,
+                                        small_task: TrainConfig, conditions_file: Path) -> None:
+    data = yaml.safe_load(conditions_file.read_text())
+    conds = data["conditions"]
+    data["conditions"] = {("jump.pre" if k == "drop.pre" else k): v for k, v in conds.items()}
+    bad = tmp_path / "conditions.yaml"
+    bad.write_text(yaml.safe_dump(data, sort_keys=False))
+    with pytest.raises(AffordError, match=r"jump\.pre") as ei:
+        run_train_policy(foraging, small_task, tmp_path / "r", representation="acquired",
+                         conditions=bad, experiences=5, progress=False)
+    msg = str(ei.value)
+    assert "\n" not in msg and str(bad) in msg
+    # an action list that is not afford's
+    data = yaml.safe_load(conditions_file.read_text())
+    data["actions"] = ["find", "goto", "pick", "jump"]
+    bad.write_text(yaml.safe_dump(data, sort_keys=False))
+    with pytest.raises(AffordError, match="key 'actions'") as ei:
+        run_train_policy(foraging, small_task, tmp_path / "r2", representation="acquired",
+                         conditions=bad, experiences=5, progress=False)
+    assert "\n" not in str(ei.value)
+
+
+def _task_with_rule(tmp_path: Path, rule: dict) -> Path:
+    data = yaml.safe_load(FORAGE_TASK.read_text())
+    data["rewards"] = [rule]
+    p = tmp_path / "task.yaml"
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def test_task_unknown_rule_key(tmp_path: Path) -> None:
+    p = _task_with_rule(tmp_path, {"event": "picked", "reward": 1.0, "colour": "red"})
+    with pytest.raises(ConfigError, match="colour") as ei:
+        load_task(p)
+    assert "\n" not in str(ei.value) and "task.yaml" in str(ei.value)
+
+
+def test_task_unknown_event(tmp_path: Path) -> None:
+    p = _task_with_rule(tmp_path, {"event": "grasped", "reward": 1.0})
+    with pytest.raises(ConfigError, match="event") as ei:
+        load_task(p)
+    assert "\n" not in str(ei.value)
+
+
+def test_task_unknown_colour_and_learning_key(tmp_path: Path) -> None:
+    p = _task_with_rule(tmp_path, {"event": "picked", "reward": 1.0, "color": "pink"})
+    with pytest.raises(ConfigError, match="color"):
+        load_task(p)
+    data = yaml.safe_load(FORAGE_TASK.read_text())
+    data["learning"]["split"]["epsilonn"] = 0.1
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    with pytest.raises(ConfigError, match="epsilonn"):
+        load_task(p)
+
+
+def test_forage_task_file_loads() -> None:
+    task = load_task(FORAGE_TASK)
+    assert task.rewards[0].event == "picked" and task.gamma == 0.9
+    assert task.learning.split.coverage == 0.85
+
+
+@pytest.mark.parametrize("spec", ["discrete:10", "discretized:0", "discretized:-5",
+                                  "discretized:x", "expert:3", ""])
+def test_bad_representation(tmp_path: Path, foraging: WorldConfig, small_task: TrainConfig,
+                            spec: str) -> None:
+    with pytest.raises(AffordError, match="representation: expected") as ei:
+        run_train_policy(foraging, small_task, tmp_path / "r", representation=spec,
+                         experiences=5, progress=False)
+    assert "\n" not in str(ei.value)
+    assert not (tmp_path / "r").exists()  # nothing written for a bad spec
+
+
+def test_bad_experiences(tmp_path: Path, foraging: WorldConfig, small_task: TrainConfig) -> None:
+    with pytest.raises(AffordError, match="--experiences"):
+        run_train_policy(foraging, small_task, tmp_path / "r", representation="expert",
+                         experiences=0, progress=False)
+
+
+# ---------------------------------------------------------------------------------------------
+# CLI
+# ---------------------------------------------------------------------------------------------
+@pytest.fixture()
+def task_file(tmp_path: Path) -> Path:
+    data = yaml.safe_load(FORAGE_TASK.read_text())
+    data["evaluation"]["episodes"] = 2
+    p = tmp_path / "small_task.yaml"
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def test_cli_train_policy_smoke(tmp_path: Path, task_file: Path) -> None:
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["train-policy", "--representation", "expert", "--experiences", "20",
+                            "--out", str(out), "--task", str(task_file)])
+    assert r.exit_code == 0, r.output
+    for name in ("config.yaml", "experiences.mcap", "learning_curve.csv", "policy.yaml",
+                 "state_space.json"):
+        assert (out / name).is_file(), name
+    exps = read_log(out).experiences
+    assert len(exps) == 20
+    assert all(e.src_state is not None and e.dest_state is not None for e in exps)
+    with (out / "learning_curve.csv").open() as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["experiences", "states_visited", "eval_return", "eval_ci_low",
+                       "eval_ci_high", "splits"]
+    assert rows[1][0] == "0" and rows[-1][0] == "20"
+    cfg = yaml.safe_load((out / "config.yaml").read_text())
+    assert cfg["train"]["representation"] == "expert"
+    assert cfg["task"]["evaluation"]["episodes"] == 2
+    pol = yaml.safe_load((out / "policy.yaml").read_text())
+    assert pol["representation"] == "expert"
+    assert set(pol["policy"]) <= {"nothing_visible", "large_visible", "small_far", "small_reach",
+                                  "holding"}
+
+
+def test_cli_train_policy_bad_representation(tmp_path: Path, task_file: Path) -> None:
+    r = runner.invoke(app, ["train-policy", "--representation", "discretised:10",
+                            "--experiences", "5", "--out", str(tmp_path / "x"),
+                            "--task", str(task_file)])
+    assert r.exit_code == 2
+    assert "Traceback" not in r.output
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert len(lines) == 1, r.output
+    assert "representation: expected" in lines[0] and "'discretised:10'" in lines[0]
+
+
+def test_cli_train_policy_acquired_without_conditions(tmp_path: Path, task_file: Path) -> None:
+    r = runner.invoke(app, ["train-policy", "--representation", "acquired", "--experiences", "5",
+                            "--out", str(tmp_path / "x"), "--task", str(task_file)])
+    assert r.exit_code == 2
+    assert "--conditions" in r.output and "Traceback" not in r.output
