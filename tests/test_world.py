@@ -149,35 +149,29 @@ def test_occlusion_hides_objects_behind_others(foraging: WorldConfig) -> None:
     assert seen[0].distance == pytest.approx(1200.0 - 200.0 - 650.0, abs=1.0)
 
 
-def test_expert_picks_in_almost_every_episode(foraging: WorldConfig) -> None:
-    world = World(foraging)
-    rng = np.random.default_rng(9)
+def _expert_pick_share(cfg: WorldConfig, seed: int, episodes: int, max_actions: int) -> float:
+    """Share of fresh episodes in which the scripted expert picks an object."""
+    world = World(cfg)
+    rng = np.random.default_rng(seed)
     picked = 0
-    for _ in range(40):
+    for _ in range(episodes):
         snap = world.reset(rng, start_holding=False)
-        for _ in range(15):
-            res = run_action(world, expert_action(snap, foraging))
+        for _ in range(max_actions):
+            res = run_action(world, expert_action(snap, cfg))
             snap = world.snapshot()
             if res.picked is not None:
                 picked += 1
                 break
-    assert picked >= 38
+    return picked / episodes
+
+
+def test_expert_picks_in_almost_every_episode(foraging: WorldConfig) -> None:
+    assert _expert_pick_share(foraging, 9, 40, 15) >= 38 / 40
 
 
 def test_expert_works_in_every_configured_world(foraging: WorldConfig, sparse: WorldConfig) -> None:
     for cfg, need in ((foraging, 0.9), (sparse, 0.3)):
-        world = World(cfg)
-        rng = np.random.default_rng(10)
-        picked = 0
-        for _ in range(30):
-            snap = world.reset(rng, start_holding=False)
-            for _ in range(25):
-                res = run_action(world, expert_action(snap, cfg))
-                snap = world.snapshot()
-                if res.picked is not None:
-                    picked += 1
-                    break
-        assert picked / 30 >= need, (cfg.name, picked)
+        assert _expert_pick_share(cfg, 10, 30, 25) >= need, cfg.name
 
 
 def test_snapshot_is_json_serialisable(foraging: WorldConfig) -> None:

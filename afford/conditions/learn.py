@@ -31,14 +31,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from pydantic import Field
 
 from afford.conditions.features import FEATURE_NAMES, SNAPSHOT_SPACE, featurize
 from afford.conditions.ga import GAConfig, evolve
 from afford.conditions.rules import UNDETERMINED, RuleFormatError, RuleList
-from afford.config import StrictModel, dump_config
-from afford.errors import AffordError
+from afford.config import StrictModel, dump_config, load_yaml
+from afford.errors import AffordError, ConfigError
 from afford.io import write_text, write_yaml
 from afford.types import ACTIONS, CONDITION_CHARS, Experience, Snapshot
 
@@ -276,14 +275,9 @@ class Conditions:
                                           f"holding one")
             p = q
         try:
-            data = yaml.safe_load(p.read_text(encoding="utf-8"))
-        except yaml.YAMLError as e:
-            mark = getattr(e, "problem_mark", None)
-            where = f" at line {mark.line + 1}" if mark is not None else ""
-            problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-            raise ConditionsFileError(f"{p}: not valid YAML{where}: {problem}") from None
-        except UnicodeDecodeError:
-            raise ConditionsFileError(f"{p}: not a text (UTF-8) YAML file") from None
+            data = load_yaml(p)
+        except ConfigError as e:
+            raise ConditionsFileError(str(e)) from None
         return Conditions.from_dict(data, str(p))
 
 
