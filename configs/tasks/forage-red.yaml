@@ -23,7 +23,7 @@ evaluation:                    # Figure 4: greedy policy on fixed episodes that 
   seed: 1000000                # base seed of the evaluation layouts (distinct from training seeds)
 
 learning:
-  experiences: 500             # task experiences per run: a -1 for most picks makes the agent stop picking early, so evidence for the colour split accumulates slowly
+  experiences: 1000            # task experiences per run: a -1 for most picks makes the agent stop picking early, so evidence for the colour split accumulates slowly (measured: split on 0/5 seeds at 500, 2/5 at 1000)
   epsilon: 0.3                 # exploration: more random actions than forage (0.1): with -1 for 3 of 4 picks the greedy policy soon avoids pick, and only random picks collect the experiences the colour split needs
   bonus: 0.3                   # exploration: tried pairs get bonus * R_max / sqrt(n(s, a)) when choosing (0.3: an action whose estimate is 0.1 low is still retried until n ~ 10)
   split:                       # task-specific state splitting (paper 3.2, eq. 13-14)
