@@ -523,7 +523,11 @@ def _write_outputs(result: TrainResult, learner: Learner, task: TrainConfig, run
     visits: dict[str, int] = {}
     for s in learner.src_labels:
         visits[s] = visits.get(s, 0) + 1
-    terminal = {d for d, e in zip(learner.dest_labels, learner.exps, strict=True) if e.terminated}
+    # terminal: every experience that reached the state ended its episode there
+    reached: dict[str, list[bool]] = {}
+    for d, e in zip(learner.dest_labels, learner.exps, strict=True):
+        reached.setdefault(d, []).append(e.terminated)
+    terminal = {d for d, flags in reached.items() if all(flags)}
     pol = {}
     for s in states:
         q = Q.get(s, np.zeros(len(ACTIONS)))
