@@ -38,7 +38,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from afford.io import write_bytes, write_text
+from afford.io import write_bytes, write_csv, write_text
 
 if TYPE_CHECKING:
     from afford.experiment import ExperimentConfig, Plan
@@ -121,14 +121,6 @@ def _save(fig: Any, path: Path) -> None:
     write_bytes(path, bio.getvalue())
 
 
-def _write_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    w.writerows(rows)
-    write_text(path, buf.getvalue())
-
-
 def _fmt(x: float) -> str:
     return f"{x:.6f}" if isinstance(x, float) else str(x)
 
@@ -173,7 +165,7 @@ def band_figure(curves: dict[str, list[Curve]], which: str, task: str, png: Path
     ax.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, png)
-    _write_csv(csv_path, ["task", "representation", "experiences", "seeds", "mean", "ci_low",
+    write_csv(csv_path, ["task", "representation", "experiences", "seeds", "mean", "ci_low",
                           "ci_high"], rows)
 
 
@@ -242,7 +234,7 @@ def state_graph_figure(state_space: Path, png: Path, csv_path: Path, title: str)
                  "orange: split states; double rim: terminal)", fontsize=9)
     fig.tight_layout()
     _save(fig, png)
-    _write_csv(csv_path, ["src", "greedy_action", "dest", "prob", "count", "mean_reward"],
+    write_csv(csv_path, ["src", "greedy_action", "dest", "prob", "count", "mean_reward"],
                [[t["src"], t["action"], t["dest"], t["prob"], t["count"], t["mean_reward"]]
                 for t in edges])
 
@@ -384,7 +376,7 @@ def write_figures_and_summary(plan: Plan, run_dir: Path, cfg: ExperimentConfig,
                "log (find can fail there).", ""]
     out = run_dir / "summary.md"
     write_text(out, "\n".join(md) + "\n")
-    _write_csv(run_dir / "summary.csv",
+    write_csv(run_dir / "summary.csv",
                ["task", "representation", "seeds", "final_return", "final_ci_low",
                 "final_ci_high", "reference_return", "seeds_reached_95", "experiences_to_95",
                 "states_final", "split_share", "return_at_300", "states_at_500", "split_rules"],

@@ -21,8 +21,6 @@ count-based bonus ``bonus * R_max / sqrt(n(s, a))`` at decision time; with proba
 
 from __future__ import annotations
 
-import csv
-import io
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,13 +38,18 @@ from afford.conditions.features import SNAPSHOT_SPACE, featurize
 from afford.conditions.ga import GAConfig, evolve
 from afford.config import StrictModel, WorldConfig, dump_config, load_config
 from afford.errors import AffordError
-from afford.io import write_json, write_text, write_yaml
+from afford.io import write_csv, write_json, write_text, write_yaml
 from afford.logs import SCHEMA_VERSION, LogWriter
 from afford.policy.evaluate import Evaluator
 from afford.policy.model import Model
 from afford.policy.planning import greedy, optimistic_q, value_iteration
-from afford.policy.splitting import best_bipartition, value_targets
-from afford.policy.states import AcquiredRepresentation, Representation, parse_representation
+from afford.policy.splitting import best_bipartition, reinforcement_targets, value_targets
+from afford.policy.states import (
+    AcquiredRepresentation,
+    Representation,
+    parse_representation,
+    parse_spec,
+)
 from afford.simulate import episode_rng
 from afford.tasks import TaskConfig, is_terminal, reward_for
 from afford.types import ACTIONS, Experience, Snapshot
@@ -248,10 +251,23 @@ class Learner:
             test, train = fold == f, fold != f
             if not test.any() or np.unique(y[train]).size < 2:
                 continue  # this fold cannot learn both blocks: counts as misclassified
-            res = evolve(X[train], y[train], sc.ga, rng, space=SNAPSHOT_SPACE, tau=0.5,
-                         classes=[0, 1])
-            pred[test] = np.asarray(res.rule_list.predict(X[test])).astype(np.int64)
+            rl, _ = self._fit_blocks(X[train], y[train], rng)
+            pred[test] = np.asarray(rl.predict(X[test])).astype(np.int64)
         return _balanced(pred, y)
+
+    def _targets(self, kind: str, idx: list[int]) -> np.ndarray:
+        """Per experience of E_{a,s}: r(e) (eq. 14) or max_b Q(dest(e), b) (eq. 13)."""
+        if kind == "reinforcement":
+            return reinforcement_targets([self.exps[i].reward for i in idx])
+        return value_targets([self.dest_labels[i] for i in idx], self.Q,
+                             [self.exps[i].terminated for i in idx], default=0.0)
+
+    def _fit_blocks(self, X: np.ndarray, y: np.ndarray,
+                    rng: np.random.Generator) -> tuple[Any, np.ndarray]:
+        """A GA rule classifier over source snapshots separating block 0 from block 1."""
+        sc = self.task.learning.split
+        res = evolve(X, y, sc.ga, rng, space=SNAPSHOT_SPACE, tau=0.5, classes=[0, 1])
+        return res.rule_list, np.asarray(res.rule_list.predict(X)).astype(np.int64)
 
     def refine_splits(self) -> bool:
         """Refit the classifier of every split on all experiences it now covers.
@@ -275,24 +291,18 @@ class Learner:
             if len(idx) < self._fitted.get(i, 0) * sc.retry_growth:
                 continue
             self._fitted[i] = len(idx)
-            if rec.kind == "reinforcement":
-                t = np.array([self.exps[j].reward for j in idx])
-            else:
-                t = value_targets([self.dest_labels[j] for j in idx], self.Q,
-                                  [self.exps[j].terminated for j in idx], default=0.0)
-            bp = best_bipartition(t, sc.epsilon, kind=rec.kind)
+            bp = best_bipartition(self._targets(rec.kind, idx), sc.epsilon, kind=rec.kind)
             if bp is None or min(bp.sizes) < sc.min_block:
                 continue
             y = (~bp.mask).astype(np.int64)
             rng = np.random.default_rng(int(self.rng.integers(2**31)))
-            res = evolve(Xs[idx], y, sc.ga, rng, space=SNAPSHOT_SPACE, tau=0.5, classes=[0, 1])
-            pred = np.asarray(res.rule_list.predict(Xs[idx])).astype(np.int64)
+            rl, pred = self._fit_blocks(Xs[idx], y, rng)
             cov = _balanced(pred, y)
             if cov < sc.coverage or cov <= rec.coverage - 0.02:
                 continue  # keep the current symbol unless the refit is at least as good
-            rep.replace_split(i, res.rule_list)
-            rec.rule = "; ".join(res.rule_list.lines())
-            rec.rule_data = res.rule_list.to_dict()
+            rep.replace_split(i, rl)
+            rec.rule = "; ".join(rl.lines())
+            rec.rule_data = rl.to_dict()
             rec.coverage = cov
             rec.refits += 1
             changed = True
@@ -310,7 +320,6 @@ class Learner:
             groups.setdefault((s, e.action), []).append(i)
         Xs = self._Xs_buf[: self._nx]
         best: tuple[float, float, SplitRecord, Any] | None = None
-        V = {q: float(np.max(row)) for q, row in self.Q.items()}
         for (s, a), idx in sorted(groups.items()):
             if len(idx) < sc.min_experiences:
                 continue
@@ -318,12 +327,7 @@ class Learner:
                 key = (s, a, kind)
                 if key in self._rejected and len(idx) < self._rejected[key] * sc.retry_growth:
                     continue
-                if kind == "reinforcement":
-                    t = np.array([self.exps[i].reward for i in idx])  # eq. 14: r(e)
-                else:  # eq. 13: max_b Q(dest(e), b), 0 after the episode ended
-                    t = np.array([0.0 if self.exps[i].terminated
-                                  else V.get(self.dest_labels[i], 0.0) for i in idx])
-                bp = best_bipartition(t, sc.epsilon, kind=kind)
+                bp = best_bipartition(self._targets(kind, idx), sc.epsilon, kind=kind)
                 if bp is None or min(bp.sizes) < sc.min_block:
                     self._rejected[key] = len(idx)
                     continue
@@ -333,8 +337,7 @@ class Learner:
                 rng = np.random.default_rng(int(self.rng.integers(2**31)))
                 # the classifier on all of E_{a,s}; its in-sample coverage bounds the
                 # out-of-fold one, so most hopeless candidates stop here (one GA run)
-                res = evolve(X, y, sc.ga, rng, space=SNAPSHOT_SPACE, tau=0.5, classes=[0, 1])
-                pred = np.asarray(res.rule_list.predict(X)).astype(np.int64)
+                rl, pred = self._fit_blocks(X, y, rng)
                 coverage = _balanced(pred, y)
                 if coverage >= sc.coverage:
                     groups_ = np.array([self.exps[i].episode for i in idx])
@@ -343,16 +346,15 @@ class Learner:
                 if (coverage < sc.coverage or min(n1, len(idx) - n1) < sc.min_block):
                     self._rejected[key] = len(idx)
                     continue
-                rec = SplitRecord(state=s, action=a, kind=kind,
-                                  rule="; ".join(res.rule_list.lines()), coverage=coverage,
-                                  experience=n, children=(f"{s}:0", f"{s}:1"),
-                                  sizes=(len(idx) - n1, n1), rule_data=res.rule_list.to_dict())
+                rec = SplitRecord(state=s, action=a, kind=kind, rule="; ".join(rl.lines()),
+                                  coverage=coverage, experience=n, children=(f"{s}:0", f"{s}:1"),
+                                  sizes=(len(idx) - n1, n1), rule_data=rl.to_dict())
                 # prefer the better-separated candidate; among equals, reinforcement splits
                 # (eq. 14: the immediate outcome differs) before value splits (eq. 13)
                 score = (round(coverage, 2) + (0.005 if kind == "reinforcement" else 0.0),
                          -bp.sum_var)
                 if best is None or score > best[:2]:
-                    best = (score[0], score[1], rec, res.rule_list)
+                    best = (score[0], score[1], rec, rl)
         if best is None:
             return None
         rec, rl = best[2], best[3]
@@ -372,8 +374,6 @@ def _balanced(pred: np.ndarray, y: np.ndarray) -> float:
 
 # ---------------------------------------------------------------------------------------------
 def build_representation(spec: str, world: WorldConfig, conditions: Path | None) -> Representation:
-    from afford.policy.states import parse_spec
-
     kind, _ = parse_spec(spec)
     acquired = None
     if kind == "acquired":
@@ -467,11 +467,10 @@ def run_train_policy(world: WorldConfig, task: TrainConfig, run_dir: Path,
                     learner.add(exp, xs, xd)
                     n += 1
                     learner.plan()
-                    rec = None
+                    relabelled = False
                     if n % task.learning.split.every == 0:
-                        rec = learner.search_split(n)
-                        if rec is None and learner.refine_splits():
-                            rec = learner.splits[-1]  # labels changed: recompute below
+                        relabelled = (learner.search_split(n) is not None
+                                      or learner.refine_splits())
                     t3 = time.perf_counter()
                     t_sim += t2 - t1
                     t_learn += (t1 - t0) + (t3 - t2)
@@ -484,7 +483,7 @@ def run_train_policy(world: WorldConfig, task: TrainConfig, run_dir: Path,
                     done = terminated or truncated
                     snap = dest
                     # after a split the current snapshot's label may have changed
-                    src_label, xs = (dest_label, xd) if rec is None else learner.label(dest)
+                    src_label, xs = learner.label(dest) if relabelled else (dest_label, xd)
                     if n % task.evaluation.every == 0 or n == n_total:
                         evaluate(n)
                         prog.update(bar, completed=n,
@@ -509,14 +508,11 @@ def run_train_policy(world: WorldConfig, task: TrainConfig, run_dir: Path,
 
 # ---------------------------------------------------------------------------------------------
 def _write_outputs(result: TrainResult, learner: Learner, task: TrainConfig, run_dir: Path) -> None:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["experiences", "states_visited", "eval_return", "eval_ci_low", "eval_ci_high",
-                "splits"])
-    for c in result.curve:
-        w.writerow([c.experiences, c.states_visited, f"{c.eval_return:.6f}",
-                    f"{c.eval_ci_low:.6f}", f"{c.eval_ci_high:.6f}", c.splits])
-    write_text(run_dir / "learning_curve.csv", buf.getvalue())
+    write_csv(run_dir / "learning_curve.csv",
+              ["experiences", "states_visited", "eval_return", "eval_ci_low", "eval_ci_high",
+               "splits"],
+              ([c.experiences, c.states_visited, f"{c.eval_return:.6f}", f"{c.eval_ci_low:.6f}",
+                f"{c.eval_ci_high:.6f}", c.splits] for c in result.curve))
 
     model, Q = learner.model, learner.Q
     states = model.states()

@@ -122,16 +122,20 @@ def value_targets(
             f"{len(terminated)} flags for {len(dest_labels)} destinations"
         )
     out = np.zeros(len(dest_labels))
+    v: dict[str, float] = {}  # max_b Q(q, b), computed once per distinct destination
     for i, (q, term) in enumerate(zip(dest_labels, terminated, strict=True)):
         if term:
             continue  # no future value after the episode ends
-        row = Q.get(q)
-        if row is None:
-            if default is None:
-                raise ValueError(f"value_targets: destination state {q!r} is not in the Q table")
-            out[i] = default
-        else:
-            out[i] = float(np.max(row))
+        if q not in v:
+            row = Q.get(q)
+            if row is None:
+                if default is None:
+                    raise ValueError(
+                        f"value_targets: destination state {q!r} is not in the Q table")
+                v[q] = default
+            else:
+                v[q] = float(np.max(row))
+        out[i] = v[q]
     return out
 
 
