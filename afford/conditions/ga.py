@@ -285,7 +285,9 @@ class _Problem:
             base = np.log2(pos / tot)
             best: tuple[float, GTest] | None = None
             for f in self.usable:
-                cands = {self.covering_test(s, f) for _ in range(3)}
+                # distinct candidates in draw order (a set's order would follow string
+                # hashing, which changes between processes, and so would the rules)
+                cands = dict.fromkeys(self.covering_test(s, f) for _ in range(3))
                 for t in cands:
                     if t is None or t in tests:
                         continue
