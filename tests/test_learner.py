@@ -444,3 +444,39 @@ def test_cli_train_policy_acquired_without_conditions(tmp_path: Path, task_file:
                             "--out", str(tmp_path / "x"), "--task", str(task_file)])
     assert r.exit_code == 2
     assert "--conditions" in r.output and "Traceback" not in r.output
+
+
+def test_code_defaults_match_the_shipped_task_file() -> None:
+    """A task file that omits a learning key gets the value documented in configs/tasks."""
+    assert TrainConfig().learning == load_task(FORAGE_TASK).learning
+
+
+@pytest.mark.parametrize("kind", ["count", "ucb"])
+def test_exploration_bonus_retries_a_penalised_action(foraging: WorldConfig, kind: str) -> None:
+    """In state s, find (reward 0) was tried many times and pick (reward -1) three times.
+    The count bonus never brings pick back; the UCB bonus does once N(s) is large enough,
+    because its bonus grows with ln N(s) while find's shrinks with n(s, find)."""
+    from afford.policy.states import parse_representation
+
+    task = load_task(ROOT / "configs" / "tasks" / "forage-red.yaml").model_copy(deep=True)
+    task.learning.epsilon = 0.0
+    task.learning.bonus_kind = kind  # type: ignore[assignment]
+    task.learning.bonus = 0.6
+    rep = parse_representation("expert", foraging)
+    choices = {}
+    for n_find in (50, 100):
+        learner = Learner(rep, task, np.random.default_rng(0))
+        assert learner.r_range == 2.0  # rewards +1 / -1 (and 0 when no rule matches)
+        for _ in range(n_find):
+            learner.model.add("s", "find", 0.0, "s", False)
+        for _ in range(3):
+            learner.model.add("s", "pick", -1.0, "s", False)
+        for a in ("goto", "drop"):
+            for _ in range(n_find):
+                learner.model.add("s", a, 0.0, "s", False)
+        learner.plan()
+        choices[n_find] = learner.act("s")
+    if kind == "count":
+        assert choices == {50: "find", 100: "find"}
+    else:
+        assert choices == {50: "find", 100: "pick"}

@@ -16,7 +16,10 @@ Exploration rule (the same for every representation): act greedily with respect 
 optimistic Q in which every untried (state, action) pair is worth ``R_max / (1 - gamma)``
 (optimism in the face of uncertainty, R-max with one visit) and every tried pair gets a
 count-based bonus ``bonus * R_max / sqrt(n(s, a))`` at decision time; with probability
-``epsilon`` take a uniformly random action instead. Evaluation uses the plain estimate (untried pairs 0).
+``epsilon`` take a uniformly random action instead. A task may choose the UCB1-style bonus
+``bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1))`` instead (``bonus_kind: ucb``), which
+keeps retrying an action whose rewards are mostly negative but sometimes positive. Evaluation uses
+the plain estimate (untried pairs 0).
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import yaml
@@ -63,14 +66,14 @@ class SplitConfig(StrictModel):
     epsilon: float = Field(0.05, gt=0, description="bipartition threshold of eq. 13 / 14")
     min_experiences: int = Field(8, ge=2, description="|E_{a,s}| needed before (s, a) is examined")
     min_block: int = Field(3, ge=1, description="experiences each block must hold")
-    coverage: float = Field(0.9, gt=0.5, le=1, description="classifier coverage needed to split")
-    folds: int = Field(4, ge=2, description="cross-validation folds of the coverage estimate")
+    coverage: float = Field(0.85, gt=0.5, le=1, description="classifier coverage needed to split")
+    folds: int = Field(5, ge=2, description="cross-validation folds of the coverage estimate")
     every: int = Field(5, ge=1, description="search for splits every this many experiences")
     retry_growth: float = Field(1.25, ge=1, description="re-examine a rejected (s, a, kind) once "
                                                        "|E_{a,s}| grew by this factor")
     max_splits: int = Field(8, ge=0, description="upper bound on splits per run")
     ga: GAConfig = Field(default_factory=lambda: GAConfig(
-        population=40, generations=40, patience=12, max_rules=2, max_tests=2, init_rules=2,
+        population=30, generations=30, patience=8, max_rules=2, max_tests=2, init_rules=2,
         rule_penalty=0.02, test_penalty=0.005, refine_every=10))
 
 
@@ -79,7 +82,10 @@ class LearningConfig(StrictModel):
 
     experiences: int = Field(300, ge=1, description="task experiences per run")
     epsilon: float = Field(0.1, ge=0, le=1, description="share of uniformly random actions")
-    bonus: float = Field(0.1, ge=0, description="exploration bonus * R_max / sqrt(n(s, a))")
+    bonus: float = Field(0.3, ge=0, description="scale of the exploration bonus (see bonus_kind)")
+    bonus_kind: Literal["count", "ucb"] = Field(
+        "count", description="count: bonus * R_max / sqrt(n(s, a)) on tried pairs; ucb: "
+                             "bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1)) on every pair")
     split: SplitConfig = Field(default_factory=SplitConfig)
 
 
@@ -156,6 +162,8 @@ class Learner:
         self.model = Model(ACTIONS)
         r_max = max([abs(r.reward) for r in task.rewards] + [1e-9])
         self.r_max = r_max
+        rewards = [r.reward for r in task.rewards] + [0.0]  # no rule matched: reward 0
+        self.r_range = max(rewards) - min(rewards)
         self.q_opt_value = optimistic_q(r_max, task.gamma)
         self.Q_opt: dict[str, np.ndarray] = {}
         self.Q: dict[str, np.ndarray] = {}
@@ -179,9 +187,15 @@ class Learner:
         q = self.Q_opt.get(state)
         if q is None:
             return ACTIONS[0]
-        # count-based bonus on tried pairs: bonus * R_max / sqrt(n(s, a))
         n = np.array([self.model.count(state, a) for a in ACTIONS], dtype=float)
-        bonus = np.where(n > 0, lc.bonus * self.r_max / np.sqrt(np.maximum(n, 1.0)), 0.0)
+        if lc.bonus_kind == "ucb":
+            # UCB1-style: bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1)); grows with
+            # the visits of s, so a pair whose first outcomes were bad is retried ever more
+            # rarely but never abandoned (a -1 penalty cannot silence a rare +1 for good)
+            bonus = lc.bonus * self.r_range * np.sqrt(np.log(n.sum() + 1.0) / (n + 1.0))
+        else:
+            # count-based bonus on tried pairs: bonus * R_max / sqrt(n(s, a))
+            bonus = np.where(n > 0, lc.bonus * self.r_max / np.sqrt(np.maximum(n, 1.0)), 0.0)
         return greedy({state: q + bonus}, state, ACTIONS)
 
     def greedy_action(self, state: str) -> str:

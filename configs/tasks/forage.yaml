@@ -21,6 +21,7 @@ learning:
   experiences: 300             # task experiences per run
   epsilon: 0.1                 # exploration: share of random actions on top of optimism for untried (state, action) pairs
   bonus: 0.3                   # exploration: tried pairs get bonus * R_max / sqrt(n(s, a)) when choosing (0.3: an action whose estimate is 0.1 low is still retried until n ~ 10)
+  bonus_kind: count            # count (above) | ucb: bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1)); measured on forage (12 seeds, 150 exps): count reaches 95% on 9/12 at mean 83, ucb 0.3 on 9/12 at mean 91
   split:                       # task-specific state splitting (paper 3.2, eq. 13-14)
     enabled: true              # search for splits (acquired representation only; baselines never split)
     epsilon: 0.05              # eq. 13/14 threshold; paper: "assigned empirically": half the 0.1 that one step of discounting (1 - gamma) takes off a reward of 1
