@@ -83,7 +83,8 @@ class FullConfig(StrictModel):
     """Bigger sizes used with ``--full``; ``null`` keeps the default value."""
 
     seeds: int | None = Field(None, ge=1)
-    experiences: int | None = Field(None, ge=1)
+    experiences: int | None = Field(None, ge=1, description="at least this many task experiences "
+                                                          "per run (a task asking for more keeps its own)")
     exploration_experiences: int | None = Field(None, ge=1)
     figure1_experiences: int | None = Field(None, ge=1)
 
@@ -425,7 +426,9 @@ def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = No
     reps = cfg.representations
     for tpath in cfg.tasks:
         task = load_task(tpath)
-        n = f.experiences or cfg.experiences or task.learning.experiences
+        n = cfg.experiences or task.learning.experiences
+        if f.experiences:  # --full: at least this many (forage-red's 1000 stays 1000)
+            n = max(n, f.experiences)
         exps[task.name], files[task.name] = n, tpath
         for rep in reps:
             for s in seed_list:

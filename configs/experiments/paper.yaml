@@ -41,6 +41,6 @@ experiences: null                    # task experiences per train run; null = ea
 
 full:                                # `afford experiment --full`: paper-sized runs (null = keep the value above)
   seeds: 10                          # >= 10 seeds for the mean and 95% bands
-  experiences: 500                   # long enough to report states visited at 500 experiences
+  experiences: 500                   # at least 500 per run (states visited at 500); tasks asking for more (forage-red: 1000) keep theirs
   exploration_experiences: 5000      # larger exploration log for the conditions
   figure1_experiences: 5000          # larger sparse log for Figure 1
