@@ -23,6 +23,7 @@ from afford.experiment import (
     SerialBackend,
     is_done,
     load_experiment,
+    plan_experiment,
     run_experiment,
 )
 from afford.figures import experiences_to_reach, mean_ci, read_curve
@@ -201,3 +202,13 @@ def test_default_config_loads() -> None:
     assert {"acquired", "expert"} <= set(cfg.representations)
     assert cfg.full.seeds is not None and cfg.full.seeds >= 10
     assert all(t.is_file() for t in cfg.tasks)
+
+
+def test_full_experiences_is_a_minimum(tmp_path: Path) -> None:
+    """--full raises short tasks to full.experiences; a task asking for more keeps its own."""
+    cfg = load_experiment(CONFIG_DIR / "experiments" / "paper.yaml")
+    assert cfg.full.experiences == 500
+    default = plan_experiment(cfg, tmp_path, full=False).experiences
+    full = plan_experiment(cfg, tmp_path, full=True).experiences
+    assert default == {"forage": 300, "forage-red": 1000, "forage-circle": 300}
+    assert full == {"forage": 500, "forage-red": 1000, "forage-circle": 500}
