@@ -1,6 +1,6 @@
 """Benchmark: `simulate` throughput vs bare pymunk stepping the same bodies, and peak memory.
 
-Run: python bench/simulate.py [--experiences N]
+Run: python bench/simulate.py [--experiences N] [--repeat K]
 Prints experiences/s, the bare-physics time for the same number of physics steps, the ratio
 afford rate / bare rate (target >= 1/3), and peak traced memory at N and 10,000 experiences
 (target: flat in N).
@@ -42,14 +42,22 @@ def bare_pymunk(cfg, seed: int, steps: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--experiences", type=int, default=2000)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each, interleaved; the fastest of each is reported (noise)")
     args = ap.parse_args()
     cfg = load_world(ROOT / "configs" / "world" / "foraging.yaml")
     with tempfile.TemporaryDirectory() as d:
-        s = run_simulate(cfg, Path(d) / "a", experiences=args.experiences, seed=0, progress=False)
-        bare = bare_pymunk(cfg, 0, s.physics_steps)
+        runs, bares = [], []
+        for k in range(max(1, args.repeat)):
+            s = run_simulate(cfg, Path(d) / f"a{k}", experiences=args.experiences, seed=0,
+                             progress=False)
+            runs.append(s)
+            bares.append(bare_pymunk(cfg, 0, s.physics_steps))
+        s = min(runs, key=lambda r: r.seconds)
+        bare = min(bares)
         afford_rate = s.physics_steps / s.seconds
         bare_rate = s.physics_steps / bare
-        print(f"experiences            {s.experiences}")
+        print(f"experiences            {s.experiences}  (fastest of {len(runs)} interleaved runs)")
         print(f"simulate seconds       {s.seconds:.2f}  ({s.experiences / s.seconds:.0f} experiences/s)")
         print(f"physics steps          {s.physics_steps}")
         print(f"bare pymunk seconds    {bare:.2f}  (same number of steps, same bodies)")

@@ -186,3 +186,27 @@ def test_snapshot_is_json_serialisable(foraging: WorldConfig) -> None:
     assert -math.pi < s.pose.theta <= math.pi
     assert len(s.sonar) == foraging.sonar.count
     assert list(s.visible) == sorted(s.visible, key=lambda o: (o.distance, o.id))
+
+
+@pytest.mark.parametrize("world_name", ["foraging", "sparse"])
+def test_lazy_camera_queries_equal_the_full_camera(world_name: str, foraging: WorldConfig,
+                                                   sparse: WorldConfig) -> None:
+    """closest_visible() and observe() (the per-tick fast paths of find and goto) report
+    exactly what camera() reports, in every pose a random walk reaches."""
+    cfg = foraging if world_name == "foraging" else sparse
+    world = World(cfg)
+    rng = np.random.default_rng(5)
+    checked = 0
+    for ep in range(4):
+        world.reset(np.random.default_rng(100 + ep))
+        for _ in range(60):
+            world.tick(float(rng.uniform(-100, 400)), float(rng.uniform(-1.5, 1.5)))
+            ids = list(world.objects)
+            closest = world.closest_visible()  # before camera(): no cache to fall back on
+            observed = {i: world.observe(i) for i in ids}
+            seen = world.camera()
+            assert closest == (seen[0] if seen else None)
+            by_id = {o.id: o for o in seen}
+            assert observed == {i: by_id.get(i) for i in ids}
+            checked += len(seen)
+    assert checked > 20, "the walk should see objects"

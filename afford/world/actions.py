@@ -46,8 +46,8 @@ class ActionResult:
 
 def _find(world: World) -> tuple[str, float]:
     cfg = world.cfg
-    seen = world.camera()
-    start_id = seen[0].id if seen else None
+    first = world.closest_visible()
+    start_id = first.id if first else None
     w = cfg.robot.max_turn_rate
     turned = 0.0
     t0 = world.t
@@ -55,27 +55,25 @@ def _find(world: World) -> tuple[str, float]:
         step = min(w * world.tick_dt, 2.0 * math.pi - turned)
         world.tick(0.0, step / world.tick_dt)
         turned += step
-        seen = world.camera()
-        if seen and seen[0].id != start_id:
+        closest = world.closest_visible()
+        if closest and closest.id != start_id:
             return "success", 1.0
-    seen = world.camera()
-    return ("success", 1.0) if seen else ("failure", 0.0)
+    return ("success", 1.0) if world.closest_visible() else ("failure", 0.0)
 
 
 def _goto(world: World) -> tuple[str, float]:
     cfg = world.cfg
     ac, rc = cfg.actions, cfg.robot
-    seen = world.camera()
-    if not seen:
+    tgt = world.closest_visible()
+    if tgt is None:
         world.tick(0.0, 0.0)  # one tick to notice there is nothing to go to
         return "failure", 0.0
-    target = seen[0].id
-    d0 = max(seen[0].distance, 1e-9)
-    last_d = seen[0].distance
+    target = tgt.id
+    d0 = max(tgt.distance, 1e-9)
+    last_d = tgt.distance
     lost = 0
     t0 = world.t
     while True:
-        tgt = next((o for o in seen if o.id == target), None)
         if tgt is None:
             lost += 1
             if lost > GOTO_LOST_GRACE_TICKS:
@@ -96,7 +94,7 @@ def _goto(world: World) -> tuple[str, float]:
             world.tick(v, w)
         if world.t - t0 >= ac.goto_timeout - 1e-9:
             break
-        seen = world.camera()
+        tgt = world.observe(target)  # re-acquire the target each control tick
     # failure: degree = how much of the way was covered
     covered = (d0 - last_d) / max(d0 - ac.goto_stop_distance, 1e-9)
     return "failure", float(min(1.0, max(0.0, covered)))

@@ -24,6 +24,9 @@ from afford.errors import AffordError
 from afford.types import Pose, Rng, SeenObject, Snapshot
 from afford.world.objects import CAT_OBJECT, CAT_ROBOT, CAT_WALL, WorldObject
 
+#: (candidate indices, bearings of all objects, occlusion pre-test per candidate, gripper point)
+_View = tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]
+_SET_VELOCITY = pymunk.Body.velocity.fset
 _OBJECT_FILTER = pymunk.ShapeFilter(mask=CAT_OBJECT)
 _SONAR_FILTER = pymunk.ShapeFilter(mask=CAT_OBJECT | CAT_WALL)
 
@@ -184,6 +187,7 @@ class World:
         # checking that once per tick keeps the per-physics-step work to a minimum.
         near = self._clearance() <= abs(v) * self.tick_dt + 20.0
         body.angular_velocity = w
+        set_velocity = _SET_VELOCITY  # the property setter itself: skips pymunk's setattr guard
         if v == 0.0 and not near:
             body.velocity = (0.0, 0.0)
             for _ in range(self.steps_per_tick):
@@ -201,7 +205,7 @@ class World:
                         d = vx * n.x + vy * n.y
                         if d > 0.0:
                             vx, vy = vx - d * n.x, vy - d * n.y
-                body.velocity = (vx, vy)
+                set_velocity(body, (vx, vy))
                 self.space.step(dt)
         self.physics_steps += self.steps_per_tick
         self.t += self.tick_dt
@@ -219,10 +223,10 @@ class World:
         p = self.robot.position
         r = self.cfg.robot.radius
         w, h = self.cfg.arena.width, self.cfg.arena.height
-        c = min(p.x, p.y, w - p.x, h - p.y) - r - 5.0
-        if self._xy.shape[0]:
-            d = np.hypot(self._xy[:, 0] - p.x, self._xy[:, 1] - p.y) - self._rad - r
-            c = min(c, float(d.min()))
+        px, py = p.x, p.y
+        c = min(px, py, w - px, h - py) - r - 5.0
+        for o in self.objects.values():  # a dozen objects: plain floats beat numpy here
+            c = min(c, math.hypot(o.x - px, o.y - py) - o.radius - r)
         return c
 
     def begin_trace(self) -> None:
@@ -239,9 +243,73 @@ class World:
         self._cam_cache = (key, seen)
         return seen
 
-    def _camera(self) -> tuple[SeenObject, ...]:
+    def closest_visible(self) -> SeenObject | None:
+        """``camera()[0]`` (or None), computing only as many objects as it takes.
+
+        Objects in range are taken in order of a lower bound on their surface distance (centre
+        distance minus bounding radius); once that bound exceeds the best exact distance no
+        later one can be closer. Same result as ``camera()``, bit for bit (tested).
+        """
+        key = (self.physics_steps, self._version)
+        if self._cam_cache is not None and self._cam_cache[0] == key:
+            seen = self._cam_cache[1]
+            return seen[0] if seen else None
+        if self._noisy:  # noise draws follow camera()'s order: use it as is
+            seen = self.camera()
+            return seen[0] if seen else None
+        cam = self.cfg.camera
+        p = self.robot.position
+        gx, gy = self.gripper_point()
+        lower: list[tuple[float, int]] = []  # (lower bound of surface distance, object id)
+        for o in self.objects.values():
+            if math.hypot(o.x - p.x, o.y - p.y) <= cam.range:
+                lower.append((math.hypot(o.x - gx, o.y - gy) - o.radius - 1e-6, o.id))
+        lower.sort()
+        best: SeenObject | None = None
+        for bound, oid in lower:
+            if best is not None and bound > best.distance + 1e-3:
+                break
+            o = self.observe(oid)
+            if o is not None and (best is None or (o.distance, o.id) < (best.distance, best.id)):
+                best = o
+        return best
+
+    def observe(self, object_id: int) -> SeenObject | None:
+        """The camera's view of one object (None if it is not visible), as ``camera()`` has it."""
+        key = (self.physics_steps, self._version)
+        if self._noisy or (self._cam_cache is not None and self._cam_cache[0] == key):
+            return next((o for o in self.camera() if o.id == object_id), None)
+        obj = self.objects.get(object_id)
+        if obj is None or obj.pm_shape is None:
+            return None
+        # one object: plain float arithmetic is cheaper than the vectorised view
+        cam = self.cfg.camera
+        p = self.robot.position
+        dx, dy = obj.x - p.x, obj.y - p.y
+        if math.hypot(dx, dy) > cam.range:
+            return None
+        b = (math.atan2(dy, dx) - self.robot.angle + math.pi) % (2 * math.pi) - math.pi
+        if abs(b) > cam.fov / 2.0:
+            return None
+        shape = obj.pm_shape
+        if any(hit.shape is not shape for hit in
+               self.space.segment_query((p.x, p.y), (obj.x, obj.y), 0.0, _OBJECT_FILTER)):
+            return None
+        surf = max(0.0, float(shape.point_query(self.gripper_point()).distance))
+        return SeenObject(id=object_id, color=obj.color, shape=obj.shape, size=obj.size,
+                          distance=round(surf, 3), bearing=round(wrap_angle(b), 6))
+
+    @property
+    def _noisy(self) -> bool:
+        cam = self.cfg.camera
+        return cam.noise_distance > 0 or cam.noise_size > 0 or cam.noise_bearing > 0
+
+    def _view(self) -> _View | None:
+        """Candidates in the view cone and range, and what ``_seen_one`` needs for them:
+        (candidate indices, bearings of all objects, occlusion pre-test per candidate,
+        gripper point)."""
         if self._xy.shape[0] == 0:
-            return ()
+            return None
         cam = self.cfg.camera
         p = self.robot.position
         px, py = p.x, p.y
@@ -251,7 +319,7 @@ class World:
         bearing = (np.arctan2(d[:, 1], d[:, 0]) - theta + np.pi) % (2 * np.pi) - np.pi
         cand = np.nonzero((dist_c <= cam.range) & (np.abs(bearing) <= cam.fov / 2.0))[0]
         if cand.size == 0:
-            return ()
+            return None
         # Cheap occlusion pre-test, all candidates at once: does any other object's bounding
         # circle touch the sight line? Only then ask pymunk for the exact shapes on the line.
         sx, sy = d[cand, 0], d[cand, 1]  # (k,) sight vectors
@@ -262,29 +330,39 @@ class World:
         touch = ex * ex + ey * ey <= (self._rad * self._rad)[None, :]
         touch[np.arange(cand.size), cand] = False
         maybe = touch.any(axis=1)
-        gp = self.gripper_point()
-        seen: list[SeenObject] = []
-        noisy = cam.noise_distance > 0 or cam.noise_size > 0 or cam.noise_bearing > 0
-        for k, i in enumerate(cand):
-            oid = int(self._ids[i])
-            obj = self.objects[oid]
-            shape = obj.pm_shape
-            assert shape is not None
-            if maybe[k]:
-                end = (float(self._xy[i, 0]), float(self._xy[i, 1]))
-                if any(hit.shape is not shape
-                       for hit in self.space.segment_query((px, py), end, 0.0, _OBJECT_FILTER)):
-                    continue
-            surf = max(0.0, float(shape.point_query(gp).distance))
-            size = obj.size
-            b = float(bearing[i])
-            if noisy:
-                rng = self._noise_rng
-                surf = max(0.0, surf + float(rng.normal(0.0, cam.noise_distance)))
-                size = max(1.0, size + float(rng.normal(0.0, cam.noise_size)))
-                b = wrap_angle(b + float(rng.normal(0.0, cam.noise_bearing)))
-            seen.append(SeenObject(id=oid, color=obj.color, shape=obj.shape, size=size,
-                                   distance=round(surf, 3), bearing=round(wrap_angle(b), 6)))
+        return cand, bearing, maybe, self.gripper_point()
+
+    def _seen_one(self, view: _View, k: int) -> SeenObject | None:
+        """Candidate ``k`` of ``view`` as the camera reports it, or None if it is occluded."""
+        cand, bearing, maybe, gp = view
+        i = int(cand[k])
+        oid = int(self._ids[i])
+        obj = self.objects[oid]
+        shape = obj.pm_shape
+        assert shape is not None
+        if maybe[k]:
+            p = self.robot.position
+            end = (float(self._xy[i, 0]), float(self._xy[i, 1]))
+            if any(hit.shape is not shape
+                   for hit in self.space.segment_query((p.x, p.y), end, 0.0, _OBJECT_FILTER)):
+                return None
+        surf = max(0.0, float(shape.point_query(gp).distance))
+        size = obj.size
+        b = float(bearing[i])
+        if self._noisy:
+            cam, rng = self.cfg.camera, self._noise_rng
+            surf = max(0.0, surf + float(rng.normal(0.0, cam.noise_distance)))
+            size = max(1.0, size + float(rng.normal(0.0, cam.noise_size)))
+            b = wrap_angle(b + float(rng.normal(0.0, cam.noise_bearing)))
+        return SeenObject(id=oid, color=obj.color, shape=obj.shape, size=size,
+                          distance=round(surf, 3), bearing=round(wrap_angle(b), 6))
+
+    def _camera(self) -> tuple[SeenObject, ...]:
+        view = self._view()
+        if view is None:
+            return ()
+        seen = [o for o in (self._seen_one(view, k) for k in range(view[0].size))
+                if o is not None]
         seen.sort(key=lambda o: (o.distance, o.id))
         return tuple(seen)
 
