@@ -142,6 +142,7 @@ class TrainResult:
     seconds_sim: float = 0.0
     seconds_learn: float = 0.0
     seconds_eval: float = 0.0
+    learner: Learner | None = None  # the final learner (labels, Q): re-evaluate or inspect it
 
 
 class Learner:
@@ -513,7 +514,8 @@ def run_train_policy(world: WorldConfig, task: TrainConfig, run_dir: Path,
 
     result = TrainResult(run_dir=run_dir, representation=rep.name, curve=curve,
                          splits=learner.splits, Q=learner.Q, model=learner.model,
-                         seconds_sim=t_sim, seconds_learn=t_learn, seconds_eval=t_eval)
+                         seconds_sim=t_sim, seconds_learn=t_learn, seconds_eval=t_eval,
+                         learner=learner)
     _write_outputs(result, learner, task, run_dir)
     if progress:
         console.print(summary_table(result))

@@ -1,0 +1,73 @@
+"""Diagnostic: why acquired can sit at ~92% of expert after the size split has been found.
+
+Run: python bench/acquired_gap.py [--conditions FILE] [--seeds 0,1,...] [--experiences N]
+
+For each seed, trains the acquired representation on ``forage`` (shipped config), then, for the
+state that was split by ``goto`` on size, evaluates the learned greedy policy twice on the
+evaluation layouts: with the large child's action as learned, and with it forced to ``find``
+(what the expert representation does in ``large_visible``). It prints the model's Q values of
+``find`` and ``goto`` in the large child next to the two evaluation returns. When the model says
+the two are equal but ``find`` evaluates higher, the gap is the world's ``find`` dynamics, not the
+split: ``find`` sweeps the objects around the robot in angular order (successive finds do not
+repeat an object), which a Markov model over internal states cannot represent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from afford.config import load_world
+from afford.policy.evaluate import Evaluator
+from afford.policy.learner import load_task, run_train_policy
+from afford.types import ACTIONS
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--conditions", type=Path, default=None,
+                    help="conditions.yaml (default: runs/exp_default/jobs/conditions/)")
+    ap.add_argument("--seeds", default="0,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15")
+    ap.add_argument("--experiences", type=int, default=150)
+    args = ap.parse_args()
+    cond = args.conditions or ROOT / "runs" / "exp_default" / "jobs" / "conditions" / "conditions.yaml"
+    if not cond.is_file():
+        raise SystemExit(f"--conditions: {cond} not found (run `afford experiment` first)")
+    world = load_world(ROOT / "configs" / "world" / "foraging.yaml")
+    task = load_task(ROOT / "configs" / "tasks" / "forage.yaml")
+    print("seed  split@  child   model Q(find)  Q(goto)   eval learned  eval find")
+    for seed in [int(s) for s in args.seeds.split(",")]:
+        with tempfile.TemporaryDirectory() as d:
+            res = run_train_policy(world, task, Path(d), "acquired", cond, args.experiences, seed,
+                                   progress=False, log_experiences=False)
+        learner = res.learner
+        assert learner is not None
+        split = next((r for r in res.splits if r.action == "goto" and "size" in r.rule), None)
+        if split is None:
+            print(f"{seed:>4}  no size split by goto in {args.experiences} experiences")
+            continue
+        # the child whose goto leads to a large object: the lower-valued one after the split
+        kids = [c for c in split.children if c in learner.Q]
+        if len(kids) < 2:
+            print(f"{seed:>4}  {split.experience:>6}  a child of {split.state} was split again")
+            continue
+        large = min(kids, key=lambda c: float(np.max(learner.Q[c])))
+        q = learner.Q[large]
+        learned = Evaluator(world, task).evaluate(learner)[0]
+        forced = dict(learner.Q)
+        row = np.zeros(len(ACTIONS))
+        row[ACTIONS.index("find")] = 1.0
+        forced[large] = row
+        learner.Q = forced
+        with_find = Evaluator(world, task).evaluate(learner)[0]
+        print(f"{seed:>4}  {split.experience:>6}  {large:<12} {q[ACTIONS.index('find')]:>8.3f}"
+              f"  {q[ACTIONS.index('goto')]:>8.3f}   {learned:>10.3f}  {with_find:>9.3f}")
+
+
+if __name__ == "__main__":
+    main()
