@@ -89,6 +89,41 @@ class FullConfig(StrictModel):
     figure1_experiences: int | None = Field(None, ge=1)
 
 
+class ExpectedSplit(StrictModel):
+    """The task-specific split a task is built to need; the summary counts the seeds whose
+    acquired run made one that matches every given field (unset fields match anything)."""
+
+    action: Literal["find", "goto", "pick", "drop"] | None = Field(
+        None, description="action whose experiences E_{a,s} the split bipartitions")
+    kind: Literal["value", "reinforcement"] | None = Field(
+        None, description="value (eq. 13) or reinforcement (eq. 14) interval bipartition")
+    feature: str | None = Field(None, description="feature the split rule must test")
+
+    @field_validator("feature")
+    @classmethod
+    def _feature(cls, v: str | None) -> str | None:
+        from afford.conditions.features import SNAPSHOT_SPACE
+
+        if v is not None and v not in SNAPSHOT_SPACE.names:
+            raise ValueError(f"expected a feature name, one of {list(SNAPSHOT_SPACE.names)}")
+        return v
+
+    def matches(self, split: dict[str, Any]) -> bool:
+        """Whether one split record of ``state_space.json`` is this split."""
+        import re
+
+        return ((self.action is None or split.get("action") == self.action)
+                and (self.kind is None or split.get("kind") == self.kind)
+                and (self.feature is None
+                     or re.search(rf"\b{re.escape(self.feature)}\b", split.get("rule", ""))
+                     is not None))
+
+    def describe(self) -> str:
+        parts = [f"by {self.action}" if self.action else "by any action",
+                 f"({self.kind})" if self.kind else "", f"on {self.feature}" if self.feature else ""]
+        return " ".join(p for p in parts if p)
+
+
 class ExperimentConfig(StrictModel):
     """One comparison: world, exploration, tasks x representations x seeds, and figure sizes."""
 
@@ -100,6 +135,8 @@ class ExperimentConfig(StrictModel):
     tasks: list[Path] = Field(default_factory=lambda: [CONFIG_DIR / "tasks" / "forage.yaml"],
                               min_length=1)
     reference: dict[str, str] = Field(default_factory=lambda: {"forage": "expert"})
+    expected_splits: dict[str, ExpectedSplit] = Field(
+        default_factory=dict, description="per task name: the split it is built to need")
     representations: list[str] = Field(
         default_factory=lambda: ["acquired", "expert", "discretized:1", "discretized:10",
                                  "discretized:50", "discretized:100"], min_length=1)
@@ -168,10 +205,11 @@ def check_referenced(cfg: ExperimentConfig, source: str) -> None:
     names = [load_task(t).name for t in cfg.tasks]
     if len(set(names)) != len(names):
         raise ConfigError(f"{source}: key 'tasks': expected tasks with distinct names, got {names}")
-    for t in cfg.reference:
-        if t not in names:
-            raise ConfigError(f"{source}: key 'reference.{t}': expected one of the task names "
-                              f"{names}")
+    for key in ("reference", "expected_splits"):
+        for t in getattr(cfg, key):
+            if t not in names:
+                raise ConfigError(f"{source}: key '{key}.{t}': expected one of the task names "
+                                  f"{names}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -215,6 +253,26 @@ def _outputs(job: Job) -> tuple[str, ...]:
     return OUTPUTS[job.kind]
 
 
+def _portable(job: Job) -> dict[str, Any]:
+    """``job.params`` with paths inside the experiment folder written relative to it
+    (``{experiment}/jobs/...``), so a moved or renamed experiment folder still resumes."""
+    root = next((p.parent for p in job.path.resolve().parents if p.name == "jobs"), None)
+    if root is None:
+        return job.params
+    prefix = str(root) + os.sep
+
+    def conv(v: Any) -> Any:
+        if isinstance(v, str) and v.startswith(prefix):
+            return "{experiment}/" + v[len(prefix):].replace(os.sep, "/")
+        if isinstance(v, dict):
+            return {k: conv(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [conv(x) for x in v]
+        return v
+
+    return conv(job.params)
+
+
 def is_done(job: Job) -> bool:
     """Finished: the ``done.json`` marker holds the same parameters and every output exists."""
     import json
@@ -226,7 +284,8 @@ def is_done(job: Job) -> bool:
         done = json.loads(marker.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return False
-    if done.get("kind") != job.kind or done.get("params") != job.params:
+    # markers written before paths were stored relative to the experiment hold absolute ones
+    if done.get("kind") != job.kind or done.get("params") not in (_portable(job), job.params):
         return False
     return all((job.path / f).is_file() and (job.path / f).stat().st_size > 0
                for f in _outputs(job))
@@ -248,7 +307,7 @@ def run_job(job: Job) -> JobResult:
             pass
         return JobResult(job, ok=False, seconds=time.perf_counter() - t0, error=msg)
     secs = time.perf_counter() - t0
-    write_json(job.path / DONE, {"kind": job.kind, "name": job.name, "params": job.params,
+    write_json(job.path / DONE, {"kind": job.kind, "name": job.name, "params": _portable(job),
                                  "seconds": round(secs, 3), "info": info,
                                  "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})
     return JobResult(job, ok=True, seconds=secs, info=info)

@@ -41,7 +41,7 @@ from rich.table import Table
 from afford.io import write_bytes, write_csv, write_text
 
 if TYPE_CHECKING:
-    from afford.experiment import ExperimentConfig, Plan
+    from afford.experiment import ExpectedSplit, ExperimentConfig, Plan
 
 REACH_SHARE = 0.95
 
@@ -253,6 +253,7 @@ class RepSummary:
     experiences_to_95: float | None
     states_final: float
     split_share: float
+    expected_share: float | None  # share of seeds with the task's expected split (None: not set)
     split_rules: list[str]
     return_at_300: float | None
     states_at_500: float | None
@@ -260,7 +261,8 @@ class RepSummary:
 
 def summarize_task(task: str, curves: dict[str, list[Curve]],
                    splits: dict[str, list[list[dict[str, Any]]]],
-                   reference_rep: str) -> tuple[list[RepSummary], str]:
+                   reference_rep: str, expected: ExpectedSplit | None = None,
+                   ) -> tuple[list[RepSummary], str]:
     """Per-representation summary of one task; returns (rows, name of the reference)."""
     finals = {rep: mean_ci([float(c.returns[-1]) for c in cs])[0]
               for rep, cs in curves.items() if cs}
@@ -287,6 +289,9 @@ def summarize_task(task: str, curves: dict[str, list[Curve]],
             experiences_to_95=float(np.mean(got)) if got else None,
             states_final=float(np.mean([c.states[-1] for c in cs])),
             split_share=float(np.mean([len(s) > 0 for s in sp])) if sp else 0.0,
+            expected_share=(None if expected is None else
+                            float(np.mean([any(expected.matches(x) for x in s) for s in sp]))
+                            if sp else 0.0),
             split_rules=[f"{k} [{v}x]" for k, v in rules.most_common()],
             return_at_300=float(np.mean(r300)) if len(r300) == len(cs) else None,
             states_at_500=float(np.mean(s500)) if len(s500) == len(cs) else None))
@@ -337,11 +342,12 @@ def write_figures_and_summary(plan: Plan, run_dir: Path, cfg: ExperimentConfig,
         band_figure(curves, "return", task, figs / f"fig4_return_{task}.png",
                     figs / f"fig4_return_{task}.csv")
         ref_rep = cfg.reference.get(task, "best")
-        rows, ref_name = summarize_task(task, curves, splits, ref_rep)
+        expected = cfg.expected_splits.get(task)
+        rows, ref_name = summarize_task(task, curves, splits, ref_rep, expected)
         all_rows += rows
         graph_note = ""
         if "acquired" in cfg.representations:
-            seed = _graph_seed(plan, task, splits["acquired"])
+            seed = _graph_seed(plan, task, splits["acquired"], expected)
             j = plan.train[(task, "acquired", seed)]
             state_graph_figure(j.path / "state_space.json", figs / f"state_graph_{task}.png",
                                figs / f"state_graph_{task}.csv",
@@ -357,14 +363,20 @@ def write_figures_and_summary(plan: Plan, run_dir: Path, cfg: ExperimentConfig,
             md.append("Note: `expert` is the paper's hand-designed 5-state space for `forage`; it "
                       "cannot see colour or shape, so for this task it is only an expert-*style* "
                       "baseline, not an optimal representation.")
+        if expected is not None:
+            md.append(f"Expected split (`expected_splits.{task}`): {expected.describe()}; "
+                      "*seeds with expected split* counts the seeds whose run made one.")
         md += ["", "| representation | final return (95% CI) | experiences to 95% (reached) | "
-               "states at end | seeds with split | split rules (count) |",
-               "|---|---|---|---|---|---|"]
+               "states at end | seeds with any split | seeds with expected split | "
+               "split rules (count) |",
+               "|---|---|---|---|---|---|---|"]
         for r in rows:
+            exp_share = "-" if r.expected_share is None else f"{r.expected_share:.0%}"
             md.append(f"| {r.representation} | {r.final_return:.3f} ({r.final_ci_low:.3f} .. "
                       f"{r.final_ci_high:.3f}) | {_n(r.experiences_to_95, '.0f')} "
                       f"({r.reached}/{r.seeds}) | {r.states_final:.1f} | "
-                      f"{r.split_share:.0%} | {'<br>'.join(r.split_rules) or '-'} |")
+                      f"{r.split_share:.0%} | {exp_share} | "
+                      f"{'<br>'.join(r.split_rules) or '-'} |")
         md += ["", f"Figures: `figures/fig3_states_{task}.png`, `figures/fig4_return_{task}.png` "
                "(CSV next to each). " + graph_note, ""]
         if task == "forage":
@@ -379,11 +391,13 @@ def write_figures_and_summary(plan: Plan, run_dir: Path, cfg: ExperimentConfig,
     write_csv(run_dir / "summary.csv",
                ["task", "representation", "seeds", "final_return", "final_ci_low",
                 "final_ci_high", "reference_return", "seeds_reached_95", "experiences_to_95",
-                "states_final", "split_share", "return_at_300", "states_at_500", "split_rules"],
+                "states_final", "split_share", "expected_split_share", "return_at_300",
+                "states_at_500", "split_rules"],
                [[r.task, r.representation, r.seeds, _fmt(r.final_return), _fmt(r.final_ci_low),
                  _fmt(r.final_ci_high), _fmt(r.reference), r.reached,
                  "" if r.experiences_to_95 is None else _fmt(r.experiences_to_95),
                  _fmt(r.states_final), _fmt(r.split_share),
+                 "" if r.expected_share is None else _fmt(r.expected_share),
                  "" if r.return_at_300 is None else _fmt(r.return_at_300),
                  "" if r.states_at_500 is None else _fmt(r.states_at_500),
                  " || ".join(r.split_rules)] for r in all_rows])
@@ -392,11 +406,14 @@ def write_figures_and_summary(plan: Plan, run_dir: Path, cfg: ExperimentConfig,
     return out
 
 
-def _graph_seed(plan: Plan, task: str, splits: list[list[dict[str, Any]]]) -> int:
-    """For ``forage`` the first seed whose acquired run split a state by a rule on size (the
-    paper's split); for other tasks the first seed with a reinforcement-interval split (eq. 14);
-    else the first seed with any split, else the first seed."""
+def _graph_seed(plan: Plan, task: str, splits: list[list[dict[str, Any]]],
+                expected: ExpectedSplit | None = None) -> int:
+    """The first seed whose acquired run made the task's expected split (without one: for
+    ``forage`` a rule on size, the paper's split; for other tasks a reinforcement-interval
+    split, eq. 14); else the first seed with any split, else the first seed."""
     def wanted(x: dict[str, Any]) -> bool:
+        if expected is not None:
+            return expected.matches(x)
         return "size(" in x["rule"] if task == "forage" else x["kind"] == "reinforcement"
 
     for s, sp in zip(plan.seeds, splits, strict=True):
@@ -437,13 +454,14 @@ def _targets(rows: list[RepSummary]) -> list[str]:
 def summary_table(rows: list[RepSummary]) -> Table:
     t = Table(title="afford experiment summary")
     for c in ("task", "representation", "final return (95% CI)", "exp. to 95%", "states",
-              "split"):
+              "split", "expected split"):
         t.add_column(c, no_wrap=True)
     for r in rows:
         t.add_row(r.task, r.representation,
                   f"{r.final_return:.3f} ({r.final_ci_low:.3f}..{r.final_ci_high:.3f})",
                   f"{_n(r.experiences_to_95, '.0f')} ({r.reached}/{r.seeds})",
-                  f"{r.states_final:.1f}", f"{r.split_share:.0%}")
+                  f"{r.states_final:.1f}", f"{r.split_share:.0%}",
+                  "-" if r.expected_share is None else f"{r.expected_share:.0%}")
     return t
 
 

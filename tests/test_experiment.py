@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -57,6 +58,7 @@ def _tiny_config(tmp: Path) -> Path:
                     "experiences": 150, "seed": 0},
         "tasks": ["tiny-task.yaml"],  # relative to the config file
         "reference": {"forage": "expert"},
+        "expected_splits": {"forage": {"action": "goto", "feature": "size"}},
         "representations": ["acquired", "expert"],
         "seeds": 2,
         "experiences": None,
@@ -135,6 +137,9 @@ def test_summary_matches_csvs(tiny_run: tuple[Path, Path, ExperimentResult]) -> 
                               / "state_space.json").read_text())["splits"]
                   for s in res.plan.seeds]
         assert float(row["split_share"]) == pytest.approx(np.mean([len(s) > 0 for s in splits]))
+        expected = [any(x["action"] == "goto" and re.search(r"\bsize\b", x["rule"])
+                        for x in s) for s in splits]
+        assert float(row["expected_split_share"]) == pytest.approx(np.mean(expected))
     # the figure CSV's last mean equals the mean of the final returns
     with (out / "figures" / "fig4_return_forage.csv").open() as f:
         fig = [r for r in csv.DictReader(f) if r["representation"] == "expert"]
@@ -183,6 +188,9 @@ def _bad(tmp_path: Path, data: dict[str, Any]) -> Path:
     ({"sedes": 3}, r"unknown key 'sedes'"),
     ({"tasks": ["no-such-task.yaml"]}, r"no-such-task\.yaml: config file not found"),
     ({"reference": {"nope": "expert"}}, r"reference\.nope"),
+    ({"expected_splits": {"nope": {"action": "goto"}}}, r"expected_splits\.nope"),
+    ({"expected_splits": {"forage": {"feature": "weight"}}}, r"expected_splits\.forage\.feature"),
+    ({"expected_splits": {"forage": {"action": "jump"}}}, r"expected_splits\.forage\.action"),
 ])
 def test_bad_config_one_line_error(tmp_path: Path, data: dict[str, Any], match: str) -> None:
     with pytest.raises(ConfigError, match=match) as e:
@@ -212,3 +220,19 @@ def test_full_experiences_is_a_minimum(tmp_path: Path) -> None:
     full = plan_experiment(cfg, tmp_path, full=True).experiences
     assert default == {"forage": 300, "forage-red": 1000, "forage-circle": 300}
     assert full == {"forage": 500, "forage-red": 1000, "forage-circle": 500}
+
+
+def test_moved_experiment_folder_still_resumes(tiny_run: tuple[Path, Path, ExperimentResult],
+                                               tmp_path: Path) -> None:
+    """done.json stores paths inside the experiment relative to it: a renamed folder resumes."""
+    import shutil
+
+    cfg_path, out, _ = tiny_run
+    moved = tmp_path / "renamed"
+    shutil.copytree(out, moved)
+    backend = CountingBackend()
+    again = run_experiment(load_experiment(cfg_path), moved, backend=backend, progress=False)
+    assert backend.count == 0 and again.ran == 0
+    marker = json.loads((moved / "jobs" / "train" / "forage" / "acquired" / "seed-0" / DONE)
+                        .read_text())
+    assert marker["params"]["conditions"] == "{experiment}/jobs/conditions/conditions.yaml"

@@ -27,6 +27,18 @@ tasks:                               # task configs learned over the same condit
 reference:                           # per task name: representation whose mean final return is the 95% target ('best' = the best one)
   forage: expert                     # the paper compares with the hand-designed expert space; unlisted tasks use 'best'
 
+expected_splits:                     # per task name: the split the task is built to need; summary.md counts the seeds that made it
+  forage:                            # the paper's split (section 3.2): visible-far state by goto, small vs large
+    action: goto                     # find | goto | pick | drop: action whose experiences E_{a,s} are bipartitioned
+    kind: value                      # value (eq. 13) | reinforcement (eq. 14); omit a key to accept any
+    feature: size                    # a feature the split rule must test (the feature language's names)
+  forage-red:                        # +1 / -1 by colour: the immediate reward of pick differs
+    action: pick                     # the split is of a "small object in reach" state by pick
+    kind: reinforcement              # eq. 14: rewards +1 and -1 differ by more than epsilon
+    feature: color                   # the rule tests colour (e.g. color(x) == red)
+  forage-circle:                     # +1 / -0.2 by shape: any split on shape (measured: pick by reward or by value, or goto by value)
+    feature: shape                   # the rule tests shape (e.g. shape(x) == circle); action and kind left open
+
 representations:                     # compared state spaces (paper, section 4)
   - acquired                         # learned outcome conditions + task-specific splits
   - expert                           # the hand-designed 5-state space (forage's; only expert-style for other tasks)
