@@ -36,6 +36,7 @@ from __future__ import annotations
 import io
 import multiprocessing
 import os
+import re
 import shutil
 import time
 import traceback
@@ -110,8 +111,6 @@ class ExpectedSplit(StrictModel):
 
     def matches(self, split: dict[str, Any]) -> bool:
         """Whether one split record of ``state_space.json`` is this split."""
-        import re
-
         return ((self.action is None or split.get("action") == self.action)
                 and (self.kind is None or split.get("kind") == self.kind)
                 and (self.feature is None

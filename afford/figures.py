@@ -288,14 +288,18 @@ def summarize_task(task: str, curves: dict[str, list[Curve]],
             final_ci_high=hi, reference=ref, reached=len(got),
             experiences_to_95=float(np.mean(got)) if got else None,
             states_final=float(np.mean([c.states[-1] for c in cs])),
-            split_share=float(np.mean([len(s) > 0 for s in sp])) if sp else 0.0,
-            expected_share=(None if expected is None else
-                            float(np.mean([any(expected.matches(x) for x in s) for s in sp]))
-                            if sp else 0.0),
+            split_share=_share([len(s) > 0 for s in sp]),
+            expected_share=None if expected is None else _share(
+                [any(expected.matches(x) for x in s) for s in sp]),
             split_rules=[f"{k} [{v}x]" for k, v in rules.most_common()],
             return_at_300=float(np.mean(r300)) if len(r300) == len(cs) else None,
             states_at_500=float(np.mean(s500)) if len(s500) == len(cs) else None))
     return rows, ref_name
+
+
+def _share(flags: list[bool]) -> float:
+    """Share of True among per-seed flags (0 for no seeds)."""
+    return float(np.mean(flags)) if flags else 0.0
 
 
 def _n(x: float | None, fmt: str = ".3f") -> str:

@@ -24,8 +24,6 @@ from afford.errors import AffordError
 from afford.types import Pose, Rng, SeenObject, Snapshot
 from afford.world.objects import CAT_OBJECT, CAT_ROBOT, CAT_WALL, WorldObject
 
-#: (candidate indices, bearings of all objects, occlusion pre-test per candidate, gripper point)
-_View = tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]
 _SET_VELOCITY = pymunk.Body.velocity.fset
 _OBJECT_FILTER = pymunk.ShapeFilter(mask=CAT_OBJECT)
 _SONAR_FILTER = pymunk.ShapeFilter(mask=CAT_OBJECT | CAT_WALL)
@@ -54,6 +52,8 @@ class World:
         self.t = 0.0
         self.physics_steps = 0
         self._noise_rng: Rng = np.random.default_rng(0)
+        cam = cfg.camera
+        self._noisy = cam.noise_distance > 0 or cam.noise_size > 0 or cam.noise_bearing > 0
         self._ids = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._rad = np.zeros(0)
@@ -236,12 +236,16 @@ class World:
     # ---------------------------------------------------------------- sensors
     def camera(self) -> tuple[SeenObject, ...]:
         """Objects whose centre is inside the view cone and range, with a free line of sight."""
-        key = (self.physics_steps, self._version)
-        if self._cam_cache is not None and self._cam_cache[0] == key:
-            return self._cam_cache[1]
-        seen = self._camera()
-        self._cam_cache = (key, seen)
+        seen = self._cached_camera()
+        if seen is None:
+            seen = self._camera()
+            self._cam_cache = ((self.physics_steps, self._version), seen)
         return seen
+
+    def _cached_camera(self) -> tuple[SeenObject, ...] | None:
+        """The camera reading of the current physics step, if it was already taken."""
+        c = self._cam_cache
+        return c[1] if c is not None and c[0] == (self.physics_steps, self._version) else None
 
     def closest_visible(self) -> SeenObject | None:
         """``camera()[0]`` (or None), computing only as many objects as it takes.
@@ -250,12 +254,10 @@ class World:
         distance minus bounding radius); once that bound exceeds the best exact distance no
         later one can be closer. Same result as ``camera()``, bit for bit (tested).
         """
-        key = (self.physics_steps, self._version)
-        if self._cam_cache is not None and self._cam_cache[0] == key:
-            seen = self._cam_cache[1]
-            return seen[0] if seen else None
-        if self._noisy:  # noise draws follow camera()'s order: use it as is
+        seen = self._cached_camera()
+        if seen is None and self._noisy:  # noise draws follow camera()'s order: use it as is
             seen = self.camera()
+        if seen is not None:
             return seen[0] if seen else None
         cam = self.cfg.camera
         p = self.robot.position
@@ -276,13 +278,15 @@ class World:
 
     def observe(self, object_id: int) -> SeenObject | None:
         """The camera's view of one object (None if it is not visible), as ``camera()`` has it."""
-        key = (self.physics_steps, self._version)
-        if self._noisy or (self._cam_cache is not None and self._cam_cache[0] == key):
-            return next((o for o in self.camera() if o.id == object_id), None)
+        seen = self._cached_camera()
+        if seen is None and self._noisy:
+            seen = self.camera()
+        if seen is not None:
+            return next((o for o in seen if o.id == object_id), None)
         obj = self.objects.get(object_id)
         if obj is None or obj.pm_shape is None:
             return None
-        # one object: plain float arithmetic is cheaper than the vectorised view
+        # one object: plain float arithmetic is cheaper than the vectorised camera
         cam = self.cfg.camera
         p = self.robot.position
         dx, dy = obj.x - p.x, obj.y - p.y
@@ -291,25 +295,32 @@ class World:
         b = (math.atan2(dy, dx) - self.robot.angle + math.pi) % (2 * math.pi) - math.pi
         if abs(b) > cam.fov / 2.0:
             return None
+        return self._report(obj, b, self.gripper_point(), check_occlusion=True)
+
+    def _report(self, obj: WorldObject, bearing: float, gp: tuple[float, float],
+                check_occlusion: bool) -> SeenObject | None:
+        """What the camera reports of ``obj`` (inside the view cone), or None if it is occluded."""
         shape = obj.pm_shape
-        if any(hit.shape is not shape for hit in
-               self.space.segment_query((p.x, p.y), (obj.x, obj.y), 0.0, _OBJECT_FILTER)):
-            return None
-        surf = max(0.0, float(shape.point_query(self.gripper_point()).distance))
-        return SeenObject(id=object_id, color=obj.color, shape=obj.shape, size=obj.size,
+        assert shape is not None
+        if check_occlusion:
+            p = self.robot.position
+            if any(hit.shape is not shape for hit in
+                   self.space.segment_query((p.x, p.y), (obj.x, obj.y), 0.0, _OBJECT_FILTER)):
+                return None
+        surf = max(0.0, float(shape.point_query(gp).distance))
+        size = obj.size
+        b = bearing
+        if self._noisy:
+            cam, rng = self.cfg.camera, self._noise_rng
+            surf = max(0.0, surf + float(rng.normal(0.0, cam.noise_distance)))
+            size = max(1.0, size + float(rng.normal(0.0, cam.noise_size)))
+            b = wrap_angle(b + float(rng.normal(0.0, cam.noise_bearing)))
+        return SeenObject(id=obj.id, color=obj.color, shape=obj.shape, size=size,
                           distance=round(surf, 3), bearing=round(wrap_angle(b), 6))
 
-    @property
-    def _noisy(self) -> bool:
-        cam = self.cfg.camera
-        return cam.noise_distance > 0 or cam.noise_size > 0 or cam.noise_bearing > 0
-
-    def _view(self) -> _View | None:
-        """Candidates in the view cone and range, and what ``_seen_one`` needs for them:
-        (candidate indices, bearings of all objects, occlusion pre-test per candidate,
-        gripper point)."""
+    def _camera(self) -> tuple[SeenObject, ...]:
         if self._xy.shape[0] == 0:
-            return None
+            return ()
         cam = self.cfg.camera
         p = self.robot.position
         px, py = p.x, p.y
@@ -319,7 +330,7 @@ class World:
         bearing = (np.arctan2(d[:, 1], d[:, 0]) - theta + np.pi) % (2 * np.pi) - np.pi
         cand = np.nonzero((dist_c <= cam.range) & (np.abs(bearing) <= cam.fov / 2.0))[0]
         if cand.size == 0:
-            return None
+            return ()
         # Cheap occlusion pre-test, all candidates at once: does any other object's bounding
         # circle touch the sight line? Only then ask pymunk for the exact shapes on the line.
         sx, sy = d[cand, 0], d[cand, 1]  # (k,) sight vectors
@@ -330,39 +341,10 @@ class World:
         touch = ex * ex + ey * ey <= (self._rad * self._rad)[None, :]
         touch[np.arange(cand.size), cand] = False
         maybe = touch.any(axis=1)
-        return cand, bearing, maybe, self.gripper_point()
-
-    def _seen_one(self, view: _View, k: int) -> SeenObject | None:
-        """Candidate ``k`` of ``view`` as the camera reports it, or None if it is occluded."""
-        cand, bearing, maybe, gp = view
-        i = int(cand[k])
-        oid = int(self._ids[i])
-        obj = self.objects[oid]
-        shape = obj.pm_shape
-        assert shape is not None
-        if maybe[k]:
-            p = self.robot.position
-            end = (float(self._xy[i, 0]), float(self._xy[i, 1]))
-            if any(hit.shape is not shape
-                   for hit in self.space.segment_query((p.x, p.y), end, 0.0, _OBJECT_FILTER)):
-                return None
-        surf = max(0.0, float(shape.point_query(gp).distance))
-        size = obj.size
-        b = float(bearing[i])
-        if self._noisy:
-            cam, rng = self.cfg.camera, self._noise_rng
-            surf = max(0.0, surf + float(rng.normal(0.0, cam.noise_distance)))
-            size = max(1.0, size + float(rng.normal(0.0, cam.noise_size)))
-            b = wrap_angle(b + float(rng.normal(0.0, cam.noise_bearing)))
-        return SeenObject(id=oid, color=obj.color, shape=obj.shape, size=size,
-                          distance=round(surf, 3), bearing=round(wrap_angle(b), 6))
-
-    def _camera(self) -> tuple[SeenObject, ...]:
-        view = self._view()
-        if view is None:
-            return ()
-        seen = [o for o in (self._seen_one(view, k) for k in range(view[0].size))
-                if o is not None]
+        gp = self.gripper_point()
+        seen = [o for k, i in enumerate(cand)
+                if (o := self._report(self.objects[int(self._ids[i])], float(bearing[i]), gp,
+                                      check_occlusion=bool(maybe[k]))) is not None]
         seen.sort(key=lambda o: (o.distance, o.id))
         return tuple(seen)
 
