@@ -1,107 +1,90 @@
-"""Gymnasium environment ``afford/Foraging-v0`` over the pymunk world.
+"""Gymnasium environments over afford worlds: one step = one whole skill (a discrete event).
 
-Description
-    The paper's foraging task: the robot must pick up an object. Each step runs one whole
-    closed-loop action (a discrete event), not one physics step.
+:class:`SkillEnv` wraps any world kind that declares a Gymnasium observation encoder
+(``WorldKind.observation``) and runs its episodes through the episode engine
+(:class:`afford.episode.Episode`), so rewards, termination and truncation are the task's, exactly
+as in ``simulate`` and ``train-policy``.
+
+``afford/Foraging-v0`` (:class:`ForagingEnv`) is the paper's foraging task:
+
 Actions
-    ``Discrete(4)``: 0 find, 1 goto, 2 pick, 3 drop (``afford.types.ACTIONS``).
+    ``Discrete(4)``: 0 find, 1 goto, 2 pick, 3 drop (the world's skills, in order).
 Observations
-    ``Box(float32)`` encoding the snapshot: pose (x, y, cos theta, sin theta), sonar ranges,
-    holding flag, held size, held colour one-hot, held shape one-hot, closest-object visible
-    flag, size, distance, bearing, colour one-hot, shape one-hot, and the number of visible
-    objects. Absent values are 0. The full snapshot is in ``info["snapshot"]``.
+    ``Box(float32)`` encoding the snapshot (``afford/worlds/foraging/observation.py``); the full
+    snapshot is in ``info["snapshot"]``.
 Rewards
     The task's reward rules (default forage: 1 when an object is picked up).
 Episode end
-    ``terminated`` when an object matching the task's ``terminate_when`` is held;
-    ``truncated`` after ``max_actions`` actions.
+    ``terminated`` when an object matching the task's ``terminate_when`` is held (or the world
+    ends the episode); ``truncated`` after ``max_actions`` skills.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from afford.config import WorldConfig
-from afford.tasks import FORAGE, TaskConfig, is_terminal, reward_for
-from afford.types import ACTIONS, COLORS, SHAPES, Snapshot
-from afford.world import World, run_action
+from afford.episode import Episode
+from afford.tasks import FORAGE, TaskConfig, check_task
+from afford.worlds import kind_of
 
 ENV_ID = "afford/Foraging-v0"
 
 
-def encode(snap: Snapshot, cfg: WorldConfig) -> np.ndarray:
-    nc, ns = len(COLORS), len(SHAPES)
-    v: list[float] = [snap.pose.x / cfg.arena.width, snap.pose.y / cfg.arena.height,
-                      math.cos(snap.pose.theta), math.sin(snap.pose.theta)]
-    v += [s / cfg.sonar.range for s in snap.sonar]
-    held = [0.0] * (2 + nc + ns)
-    if snap.held is not None:
-        held[0] = 1.0
-        held[1] = snap.held.size / 1000.0
-        held[2 + COLORS.index(snap.held.color)] = 1.0
-        held[2 + nc + SHAPES.index(snap.held.shape)] = 1.0
-    v += held
-    x = [0.0] * (4 + nc + ns)
-    c = snap.closest
-    if c is not None:
-        x[0] = 1.0
-        x[1] = c.size / 1000.0
-        x[2] = c.distance / 1000.0
-        x[3] = c.bearing / math.pi
-        x[4 + COLORS.index(c.color)] = 1.0
-        x[4 + nc + SHAPES.index(c.shape)] = 1.0
-    v += x
-    v.append(float(len(snap.visible)))
-    return np.asarray(v, dtype=np.float32)
+class SkillEnv(gym.Env[np.ndarray, int]):
+    """A world and a task as a Gymnasium env whose actions are the world's skills."""
 
-
-class ForagingEnv(gym.Env[np.ndarray, int]):
     metadata = {"render_modes": []}
 
-    def __init__(self, world: WorldConfig | None = None, task: TaskConfig | None = None) -> None:
-        self.cfg = world or WorldConfig()
+    def __init__(self, world: Any, task: TaskConfig | None = None) -> None:
+        kind = kind_of(world)
+        if kind.observation is None:
+            raise ValueError(f"world {kind.name!r} declares no Gymnasium observation encoder")
+        self.cfg = world
+        self.kind = kind
         self.task = task or FORAGE
-        self.world = World(self.cfg)
-        n = len(encode(self._dummy(), self.cfg))
-        diag = math.hypot(self.cfg.arena.width, self.cfg.arena.height)
-        high = np.full(n, max(10.0, diag / 1000.0, float(self.cfg.objects.count + 1)), dtype=np.float32)
+        check_task(self.task, kind)
+        self.world = kind.make(world)
+        obs = kind.observation
+        self._encode = obs.encode
+        high = np.full(obs.size(world), obs.high(world), dtype=np.float32)
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
-        self.action_space = spaces.Discrete(len(ACTIONS))
-        self._steps = 0
-        self._snap: Snapshot | None = None
-
-    def _dummy(self) -> Snapshot:
-        from afford.types import Pose
-
-        return Snapshot(t=0.0, pose=Pose(0.0, 0.0, 0.0), sonar=(0.0,) * self.cfg.sonar.count,
-                        holding=False, held=None, visible=())
+        self.action_space = spaces.Discrete(len(kind.skills))
+        self._episode: Episode | None = None
 
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        start_holding = self.task.start_holding
-        self._snap = self.world.reset(self.np_random, start_holding=start_holding)
-        self._steps = 0
-        return encode(self._snap, self.cfg), {"snapshot": self._snap}
+        self._episode = Episode(self.world, self.task, self.np_random)
+        snap = self._episode.snapshot
+        return self._encode(snap, self.cfg), {"snapshot": snap}
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._snap is None:
+        if self._episode is None:
             raise RuntimeError("step() called before reset()")
         if not self.action_space.contains(action):
-            raise ValueError(f"action: expected an int in [0, {len(ACTIONS)}), got {action!r}")
-        res = run_action(self.world, ACTIONS[int(action)])
-        self._snap = self.world.snapshot()
-        reward = reward_for(self.task, res, self.world.objects, self.world.held)
-        self._steps += 1
-        terminated = is_terminal(self.task, self.world.held)
-        truncated = not terminated and self._steps >= self.task.max_actions
-        info = {"snapshot": self._snap, "outcome": res.outcome, "action": res.action}
-        return encode(self._snap, self.cfg), float(reward), terminated, truncated, info
+            raise ValueError(f"action: expected an int in [0, {self.action_space.n}), "
+                             f"got {action!r}")
+        step = self._episode.step(self.kind.skills[int(action)])
+        e = step.experience
+        info = {"snapshot": e.dest, "outcome": e.outcome, "action": e.action}
+        if e.terminated or e.truncated:
+            self._episode = None
+        return self._encode(e.dest, self.cfg), float(e.reward), e.terminated, e.truncated, info
+
+
+class ForagingEnv(SkillEnv):
+    """``afford/Foraging-v0``: the foraging world (default config) and the forage task."""
+
+    def __init__(self, world: Any = None, task: TaskConfig | None = None) -> None:
+        if world is None:
+            from afford.worlds.foraging import WorldConfig
+
+            world = WorldConfig()
+        super().__init__(world, task)
 
 
 def register_envs() -> None:

@@ -1,11 +1,13 @@
-"""Experience logs in MCAP: JSON messages with JSON-schema schemas (DESIGN.md, "Experiences and logs").
+"""Experience logs in MCAP: JSON messages with JSON-schema schemas (docs/architecture.md, "Logs").
 
 Channels
     ``/afford/experience``  one message per experience (:class:`afford.types.Experience`)
-    ``/afford/trajectory``  robot pose during each action at the control rate (arrays per action)
+    ``/afford/trajectory``  agent pose during each skill at the control rate (arrays per skill),
+                            and the skill's object ``events`` (e.g. where a drop put an object)
     ``/afford/episode``     episode start (object layout) and end (return, length)
 Metadata records
-    ``afford``  schema version, afford version, kind of run, seed; ``config`` the resolved config.
+    ``afford``  schema version, afford version, kind of run, seed, world kind; ``config`` the
+    resolved config. The experience schema embeds the world's snapshot schema and skill names.
 
 Crash safety: :class:`LogWriter` finishes a chunk and flushes the file at least every
 ``flush_seconds`` or every ``flush_every`` experiences, so a killed run loses at most the last
@@ -36,7 +38,7 @@ from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from afford.errors import LogError
+from afford.errors import AffordError, LogError
 from afford.types import Experience, JSONDict
 
 SCHEMA_VERSION = "1"
@@ -47,21 +49,10 @@ TOPIC_EPISODE = "/afford/episode"
 MAGIC = b"\x89MCAP0\r\n"
 
 _NUM = {"type": "number"}
-_POSE = {"type": "object", "required": ["x", "y", "theta"],
-         "properties": {"x": _NUM, "y": _NUM, "theta": _NUM}}
-_SEEN = {"type": "object", "required": ["id", "color", "shape", "size", "distance", "bearing"],
-         "properties": {"id": {"type": "integer"}, "color": {"type": "string"},
-                        "shape": {"type": "string"}, "size": _NUM, "distance": _NUM, "bearing": _NUM}}
-_HELD = {"type": ["object", "null"],
-         "properties": {"id": {"type": "integer"}, "color": {"type": "string"},
-                        "shape": {"type": "string"}, "size": _NUM}}
-_SNAPSHOT = {
-    "type": "object",
-    "required": ["t", "pose", "sonar", "holding", "held", "visible"],
-    "properties": {"t": _NUM, "pose": _POSE, "sonar": {"type": "array", "items": _NUM},
-                   "holding": {"type": "boolean"}, "held": _HELD,
-                   "visible": {"type": "array", "items": _SEEN}},
-}
+#: Placeholder for a world's snapshot schema (``WorldKind.snapshot_schema``).
+_SNAPSHOT: JSONDict = {"type": "object"}
+_EVENT = {"type": "object", "required": ["kind", "object"],
+          "properties": {"kind": {"type": "string"}, "object": {"type": "object"}}}
 SCHEMAS: dict[str, tuple[str, JSONDict]] = {
     TOPIC_EXPERIENCE: (f"afford.Experience.v{SCHEMA_VERSION}", {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
@@ -71,7 +62,7 @@ SCHEMAS: dict[str, tuple[str, JSONDict]] = {
                      "t_start", "t_end", "terminated", "truncated"],
         "properties": {
             "episode": {"type": "integer"}, "step": {"type": "integer"},
-            "action": {"type": "string", "enum": ["find", "goto", "pick", "drop"]},
+            "action": {"type": "string"},
             "outcome": {"type": "string", "enum": ["success", "failure"]},
             "degree": _NUM, "reward": _NUM, "src": _SNAPSHOT, "dest": _SNAPSHOT,
             "t_start": _NUM, "t_end": _NUM, "terminated": {"type": "boolean"},
@@ -88,7 +79,8 @@ SCHEMAS: dict[str, tuple[str, JSONDict]] = {
                        "action": {"type": "string"},
                        "t": {"type": "array", "items": _NUM}, "x": {"type": "array", "items": _NUM},
                        "y": {"type": "array", "items": _NUM},
-                       "theta": {"type": "array", "items": _NUM}},
+                       "theta": {"type": "array", "items": _NUM},
+                       "events": {"type": "array", "items": _EVENT}},
     }),
     TOPIC_EPISODE: (f"afford.Episode.v{SCHEMA_VERSION}", {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
@@ -105,6 +97,18 @@ SCHEMAS: dict[str, tuple[str, JSONDict]] = {
 KNOWN_SCHEMAS = {name: topic for topic, (name, _) in SCHEMAS.items()}
 
 
+def schemas_for(snapshot_schema: JSONDict | None = None,
+                skills: tuple[str, ...] | None = None) -> dict[str, tuple[str, JSONDict]]:
+    """The channel schemas with a world's snapshot schema and skill names filled in."""
+    out = json.loads(json.dumps(SCHEMAS))
+    exp = out[TOPIC_EXPERIENCE][1]["properties"]
+    if snapshot_schema is not None:
+        exp["src"] = exp["dest"] = snapshot_schema
+    if skills is not None:
+        exp["action"] = {"type": "string", "enum": list(skills)}
+    return {k: (v[0], v[1]) for k, v in out.items()}
+
+
 def _ns(t: float) -> int:
     return max(0, int(round(t * 1e9)))
 
@@ -119,14 +123,15 @@ class LogWriter:
 
     def __init__(self, path: Path | str, metadata: dict[str, dict[str, str]] | None = None,
                  flush_every: int = 200, flush_seconds: float = 1.0,
-                 handle_signals: bool = True) -> None:
+                 handle_signals: bool = True, snapshot_schema: JSONDict | None = None,
+                 skills: tuple[str, ...] | None = None) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._f: BinaryIO = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         self._w = Writer(self._f, chunk_size=1 << 20, compression=CompressionType.ZSTD)
         self._w.start(profile=PROFILE, library="afford")
         self._channels: dict[str, int] = {}
-        for topic, (name, schema) in SCHEMAS.items():
+        for topic, (name, schema) in schemas_for(snapshot_schema, skills).items():
             sid = self._w.register_schema(name=name, encoding="jsonschema",
                                           data=json.dumps(schema).encode())
             self._channels[topic] = self._w.register_channel(topic=topic, message_encoding="json",
@@ -192,11 +197,15 @@ class LogWriter:
             self.flush()
 
     def trajectory(self, episode: int, step: int, action: str,
-                   trace: list[tuple[float, float, float, float]]) -> None:
-        self._write(TOPIC_TRAJECTORY, {
+                   trace: list[tuple[float, float, float, float]],
+                   events: list[JSONDict] | None = None) -> None:
+        data: JSONDict = {
             "episode": episode, "step": step, "action": action,
             "t": [round(p[0], 6) for p in trace], "x": [round(p[1], 2) for p in trace],
-            "y": [round(p[2], 2) for p in trace], "theta": [round(p[3], 5) for p in trace]})
+            "y": [round(p[2], 2) for p in trace], "theta": [round(p[3], 5) for p in trace]}
+        if events is not None:
+            data["events"] = events
+        self._write(TOPIC_TRAJECTORY, data)
 
     def episode(self, data: JSONDict) -> None:
         self._write(TOPIC_EPISODE, data)
@@ -239,6 +248,12 @@ class Log:
     episodes: list[JSONDict] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     truncated: bool = False
+    raw_experiences: list[JSONDict] = field(default_factory=list, repr=False)
+
+    @property
+    def world(self) -> str:
+        """The world kind that wrote the log (logs from before worlds were named: foraging)."""
+        return self.metadata.get("afford", {}).get("world", "foraging")
 
     @property
     def config(self) -> JSONDict | None:
@@ -280,7 +295,28 @@ def _check_metadata(md: dict[str, dict[str, str]], path: Path) -> None:
 def read_log(path: Path | str, topics: tuple[str, ...] = (TOPIC_EXPERIENCE, TOPIC_TRAJECTORY,
                                                           TOPIC_EPISODE),
              warn: bool = True) -> Log:
-    """Read an afford log (or run folder). Truncated files are salvaged with a warning."""
+    """Read an afford log (or run folder). Truncated files are salvaged with a warning.
+
+    Experiences are decoded with the snapshot decoder of the world kind that wrote the log.
+    """
+    log = _read_raw(path, topics, warn)
+    from afford.worlds import get_kind
+
+    try:
+        decode = get_kind(log.world).snapshot_from_dict
+    except AffordError as e:
+        raise LogError(f"{log.path}: {e}") from None
+    for i, d in enumerate(log.raw_experiences):
+        try:
+            log.experiences.append(Experience.from_dict(d, decode))
+        except (KeyError, TypeError, ValueError) as e:
+            raise LogError(f"{log.path}: experience {i} is not a valid {log.world} experience "
+                           f"({type(e).__name__}: {e})") from None
+    log.raw_experiences = []
+    return log
+
+
+def _read_raw(path: Path | str, topics: tuple[str, ...], warn: bool) -> Log:
     p = resolve_log_path(path)
     with open(p, "rb") as f:
         head = f.read(len(MAGIC))
@@ -300,7 +336,7 @@ def read_log(path: Path | str, topics: tuple[str, ...] = (TOPIC_EXPERIENCE, TOPI
                 f.seek(0)  # fall back to streaming
     log = _read_streaming(p, topics)
     if warn:
-        warnings.warn(f"{p}: log is truncated (killed run?); recovered {len(log.experiences)} "
+        warnings.warn(f"{p}: log is truncated (killed run?); recovered {len(log.raw_experiences)} "
                       f"experiences up to the last complete chunk", stacklevel=2)
     return log
 
@@ -308,7 +344,7 @@ def read_log(path: Path | str, topics: tuple[str, ...] = (TOPIC_EXPERIENCE, TOPI
 def _decode(log: Log, topic: str, data: bytes) -> None:
     d = json.loads(data)
     if topic == TOPIC_EXPERIENCE:
-        log.experiences.append(Experience.from_dict(d))
+        log.raw_experiences.append(d)
     elif topic == TOPIC_TRAJECTORY:
         log.trajectories.append(d)
     elif topic == TOPIC_EPISODE:

@@ -1,9 +1,9 @@
 """``afford simulate``: run exploration episodes in a world and log every experience to MCAP.
 
-The loop reads top to bottom as the paper's discrete event dynamic system: take the source
-snapshot, choose an action (random or scripted expert), run the closed-loop controller until it
-terminates, take the destination snapshot, compute the forage reward (1 when an object is
-picked up), log the experience.
+The episodes are the engine's (:mod:`afford.episode`) under an exploration task (default
+``configs/tasks/explore.yaml``); the policy picks skills uniformly at random, or is the world's
+scripted expert. Every experience, trajectory and episode event goes to
+``RUN/experiences.mcap``; ``RUN/config.yaml`` holds the resolved world, task and settings.
 """
 
 from __future__ import annotations
@@ -12,51 +12,58 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
-import numpy as np
 import yaml
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from afford import __version__
-from afford.config import WorldConfig, dump_config
+from afford.config import dump_config
+from afford.episode import EpisodeEnd, LogSink, SinkBase, Step, run_episode
 from afford.errors import AffordError
 from afford.io import write_yaml
-from afford.logs import SCHEMA_VERSION, LogWriter
-from afford.tasks import FORAGE, TaskConfig, is_terminal, reward_for
-from afford.types import ACTIONS, Experience, Rng, Snapshot
-from afford.world import World, run_action
-from afford.world.expert import expert_action
+from afford.logs import LogWriter
+from afford.runs import POLICY_STREAM, episode_rng, run_metadata, stream_rng
+from afford.tasks import TaskConfig, check_task
+from afford.worlds import kind_of
 
 POLICIES = ("random", "expert")
 
 
-def new_run_dir(prefix: str, root: Path | str = "runs") -> Path:
-    """A fresh folder ``runs/<prefix>-<timestamp>[-k]``."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    root = Path(root)
-    for k in range(1000):
-        d = root / (f"{prefix}-{stamp}" + (f"-{k}" if k else ""))
-        if not d.exists():
-            d.mkdir(parents=True)
-            return d
-    raise AffordError(f"{root}: could not create a new run folder")
+class RandomPolicy:
+    """Skills drawn uniformly at random from the policy's own generator."""
+
+    def __init__(self, skills: tuple[str, ...], rng: Any) -> None:
+        self.skills = skills
+        self.rng = rng
+
+    def act(self, snapshot: Any) -> str:
+        return self.skills[int(self.rng.integers(len(self.skills)))]
 
 
-def episode_rng(seed: int, episode: int) -> Rng:
-    """Independent generator per episode, so episode k's layout depends only on (seed, k)."""
-    return np.random.default_rng([seed, episode])
+class ExpertPolicy:
+    """The world's scripted expert."""
+
+    def __init__(self, expert: Any, world_cfg: Any) -> None:
+        self.expert = expert
+        self.cfg = world_cfg
+
+    def act(self, snapshot: Any) -> str:
+        return str(self.expert(snapshot, self.cfg))
 
 
-def choose(policy: str, snap: Snapshot, cfg: WorldConfig, rng: Rng) -> str:
-    if policy == "expert":
-        return expert_action(snap, cfg)
-    return ACTIONS[int(rng.integers(len(ACTIONS)))]
+def check_policy(policy: str, world_cfg: Any) -> None:
+    """One-line error unless ``policy`` is a choice the world supports."""
+    if policy not in POLICIES:
+        raise AffordError(f"--policy: expected one of {list(POLICIES)}, got {policy!r}")
+    if policy == "expert" and kind_of(world_cfg).expert is None:
+        raise AffordError(f"--policy expert: world {kind_of(world_cfg).name!r} has no expert")
 
 
 @dataclass
 class SimulateSummary:
+    skills: tuple[str, ...] = ()
     experiences: int = 0
     episodes: int = 0
     seconds: float = 0.0
@@ -66,67 +73,61 @@ class SimulateSummary:
     path: Path | None = None
 
 
-def run_simulate(cfg: WorldConfig, run_dir: Path, experiences: int = 1000, seed: int = 0,
-                 policy: str = "random", task: TaskConfig = FORAGE, console: Console | None = None,
+class _Tally(SinkBase):
+    """Counts outcomes and rewards and drives the progress bar."""
+
+    def __init__(self, summary: SimulateSummary, world: Any, total: int, prog: Progress) -> None:
+        self.s, self.world, self.total, self.prog = summary, world, total, prog
+        self.bar = prog.add_task("simulate", total=total, rate="")
+        self.t0 = time.perf_counter()
+
+    def step(self, step: Step) -> None:
+        e, s = step.experience, self.s
+        s.outcomes[(e.action, e.outcome)] += 1
+        s.experiences += 1
+        s.reward += e.reward
+        if s.experiences % 50 == 0 or s.experiences == self.total:
+            el = time.perf_counter() - self.t0
+            self.prog.update(self.bar, completed=s.experiences,
+                             rate=f"{s.experiences / max(el, 1e-9):.0f} exp/s")
+
+    def episode_end(self, end: EpisodeEnd) -> None:
+        self.s.physics_steps += self.world.physics_steps
+
+
+def run_simulate(world_cfg: Any, task: TaskConfig, run_dir: Path, experiences: int = 1000,
+                 seed: int = 0, policy: str = "random", console: Console | None = None,
                  progress: bool = True) -> SimulateSummary:
     """Run episodes until ``experiences`` experiences are logged to ``run_dir/experiences.mcap``."""
-    if policy not in POLICIES:
-        raise AffordError(f"--policy: expected one of {list(POLICIES)}, got {policy!r}")
+    kind = kind_of(world_cfg)
+    check_policy(policy, world_cfg)
+    check_task(task, kind)
     if experiences < 1:
         raise AffordError(f"--experiences: expected >= 1, got {experiences}")
+    if seed < 0:
+        raise AffordError(f"--seed: expected >= 0, got {seed}")
     console = console or Console()
     run_dir.mkdir(parents=True, exist_ok=True)
-    resolved = {"world": dump_config(cfg), "simulate": {"experiences": experiences, "seed": seed,
-                                                       "policy": policy}}
+    resolved = {"world": dump_config(world_cfg), "task": dump_config(task),
+                "simulate": {"experiences": experiences, "seed": seed, "policy": policy}}
     write_yaml(run_dir / "config.yaml", resolved, header="# resolved config of this simulate run")
-    metadata = {
-        "afford": {"schema_version": SCHEMA_VERSION, "afford_version": __version__,
-                   "kind": "simulate", "seed": str(seed), "policy": policy},
-        "config": {"yaml": yaml.safe_dump(resolved, sort_keys=False)},
-    }
-    summary = SimulateSummary(path=run_dir / "experiences.mcap")
-    world = World(cfg)
-    policy_rng = np.random.default_rng([seed, 2**31 - 1])
+    metadata = run_metadata("simulate", seed, kind.name, yaml.safe_dump(resolved, sort_keys=False),
+                            policy=policy)
+    summary = SimulateSummary(skills=kind.skills, path=run_dir / "experiences.mcap")
+    world = kind.make(world_cfg)
+    chooser = (ExpertPolicy(kind.expert, world_cfg) if policy == "expert"
+               else RandomPolicy(kind.skills, stream_rng(seed, POLICY_STREAM)))
     t0 = time.perf_counter()
     prog = Progress(TextColumn("simulate"), BarColumn(), MofNCompleteColumn(),
                     TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), console=console,
                     disable=not progress, transient=True)
-    with LogWriter(summary.path, metadata=metadata) as log, prog:
-        bar = prog.add_task("simulate", total=experiences, rate="")
+    with LogWriter(summary.path, metadata=metadata, snapshot_schema=kind.snapshot_schema,
+                   skills=kind.skills) as log, prog:
+        sinks = [LogSink(log), _Tally(summary, world, experiences, prog)]
         episode = 0
         while summary.experiences < experiences:
-            snap = world.reset(episode_rng(seed, episode))
-            log.episode({"episode": episode, "event": "start", "t": world.t, "seed": seed,
-                         "layout": world.layout()})
-            ret = 0.0
-            step = 0
-            terminated = truncated = False
-            while not (terminated or truncated) and summary.experiences < experiences:
-                action = choose(policy, snap, cfg, policy_rng)
-                res = run_action(world, action)
-                dest = world.snapshot()
-                reward = reward_for(task, res, world.objects, world.held)
-                terminated = cfg.episode.terminate_when_holding and is_terminal(task, world.held)
-                truncated = not terminated and step + 1 >= cfg.episode.max_actions
-                exp = Experience(episode=episode, step=step, action=action, outcome=res.outcome,
-                                 degree=res.degree, reward=reward, src=snap, dest=dest,
-                                 t_start=res.t_start, t_end=res.t_end, terminated=terminated,
-                                 truncated=truncated)
-                log.trajectory(episode, step, action, res.trace)
-                log.experience(exp)
-                summary.outcomes[(action, res.outcome)] += 1
-                summary.experiences += 1
-                summary.reward += reward
-                ret += reward
-                step += 1
-                snap = dest
-                if summary.experiences % 50 == 0 or summary.experiences == experiences:
-                    el = time.perf_counter() - t0
-                    prog.update(bar, completed=summary.experiences,
-                                rate=f"{summary.experiences / max(el, 1e-9):.0f} exp/s")
-            log.episode({"episode": episode, "event": "end", "t": world.t, "return": ret,
-                         "length": step})
-            summary.physics_steps += world.physics_steps
+            run_episode(world, task, chooser, episode_rng(seed, episode), index=episode,
+                        sinks=sinks, budget=experiences - summary.experiences, seed=seed)
             episode += 1
         summary.episodes = episode
     summary.seconds = time.perf_counter() - t0
@@ -139,7 +140,7 @@ def outcome_table(summary: SimulateSummary) -> Table:
     t.add_column("value", justify="right")
     t.add_row("experiences", str(summary.experiences))
     t.add_row("episodes", str(summary.episodes))
-    for a in ACTIONS:
+    for a in summary.skills:
         n = summary.outcomes[(a, "success")] + summary.outcomes[(a, "failure")]
         rate = f"{summary.outcomes[(a, 'success')] / n:.1%} of {n}" if n else "-"
         t.add_row(f"{a} success rate", rate)

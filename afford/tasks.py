@@ -1,102 +1,182 @@
-"""Tasks as config: reward rules and termination (DESIGN.md, "Tasks").
+"""Tasks as config: rewards, termination and every other episode rule (docs/architecture.md).
 
-A task file (``configs/tasks/*.yaml``) declares
+A task file (``configs/tasks/*.yaml``) is the only place episode rules live — exploration for
+``afford simulate`` is a task too (``configs/tasks/explore.yaml``). It declares
 
-* ``rewards``: an ordered list of rules, first match wins. Each rule names an ``event`` —
-  ``picked`` (a pick grasped an object), ``dropped`` (a drop put an object down) or
-  ``action`` (any action ended; use ``action_name`` to restrict) — optional filters on the
-  object involved (``color``, ``shape``, ``size_min``, ``size_max``) and the ``reward``.
-* ``terminate_when``: the episode ends when the robot holds an object matching the filter.
-* ``gamma``, ``max_actions``, ``start_holding`` and the ``evaluation`` protocol.
+* ``rewards``: an ordered list of rules, first match wins, no match = 0. Each rule names an
+  ``event``: one of the world's object events (foraging: ``picked`` — a pick grasped an object,
+  ``dropped`` — a drop put one down), ``action`` (any skill ended; ``action_name`` restricts
+  it) or ``world`` (the world's own reward, when it has one, times ``reward``). Further keys
+  filter the object involved by the world's object properties: ``color: red`` (equality) or
+  ``size_min`` / ``size_max`` (bounds on a numeric property).
+* ``terminate_when``: the episode ends when the agent holds an object matching this filter
+  (``{}`` any object, null never); it also ends when the world itself says so.
+* ``max_actions`` (truncation), ``start_holding`` (true / false, or the probability that an
+  episode starts with an extra object held), ``gamma``, the ``evaluation`` protocol and the
+  ``learning`` settings of ``afford train-policy`` (:mod:`afford.policy.config`).
+
+Property filters are checked against the world (:func:`check_task`) before a run starts.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
 
-from pydantic import Field
+from pydantic import ConfigDict, Field, field_validator
 
-from afford.config import StrictModel
-from afford.types import ACTIONS, COLORS, SHAPES, HeldObject
-from afford.world.actions import ActionResult
-from afford.world.objects import WorldObject
+from afford.config import StrictModel, load_config
+from afford.errors import ConfigError
+from afford.policy.config import LearningConfig
+from afford.types import JSONDict
+from afford.worlds.base import SkillResult
+
+GENERIC_EVENTS: tuple[str, ...] = ("action", "world")
 
 
 class ObjectFilter(StrictModel):
-    """Filter on an object's properties; an empty filter matches every object."""
+    """Filter on an object's properties; an empty filter matches every object.
 
-    color: str | None = None
-    shape: str | None = None
-    size_min: float | None = Field(None, ge=0)
-    size_max: float | None = Field(None, ge=0)
+    Keys are the world's object property names (equality) or ``<property>_min`` /
+    ``<property>_max`` for a numeric property (inclusive bounds).
+    """
 
-    def model_post_init(self, __context: object) -> None:
-        if self.color is not None and self.color not in COLORS:
-            raise ValueError(f"color: expected one of {list(COLORS)}, got {self.color!r}")
-        if self.shape is not None and self.shape not in SHAPES:
-            raise ValueError(f"shape: expected one of {list(SHAPES)}, got {self.shape!r}")
+    model_config = ConfigDict(extra="allow", validate_assignment=True)
 
-    def matches(self, color: str, shape: str, size: float) -> bool:
-        return ((self.color is None or color == self.color)
-                and (self.shape is None or shape == self.shape)
-                and (self.size_min is None or size >= self.size_min)
-                and (self.size_max is None or size <= self.size_max))
+    def tests(self) -> dict[str, Any]:
+        return dict(self.model_extra or {})
+
+    def matches(self, obj: Mapping[str, Any]) -> bool:
+        for key, want in self.tests().items():
+            if key.endswith("_min") and key not in obj:
+                v = obj.get(key[:-4])
+                if v is None or v < want:
+                    return False
+            elif key.endswith("_max") and key not in obj:
+                v = obj.get(key[:-4])
+                if v is None or v > want:
+                    return False
+            elif obj.get(key) != want:
+                return False
+        return True
+
+    def check(self, properties: Mapping[str, tuple[str, ...] | None], where: str) -> None:
+        """One-line ConfigError unless every key is a property of the world with a valid value."""
+        for key, want in self.tests().items():
+            prop, bound = key, False
+            if key not in properties and key.endswith(("_min", "_max")):
+                prop, bound = key[:-4], True
+            if prop not in properties:
+                raise ConfigError(f"{where}.{key}: unknown object property; expected one of "
+                                  f"{_filter_keys(properties)}")
+            allowed = properties[prop]
+            if bound or allowed is None:
+                if allowed is not None:
+                    raise ConfigError(f"{where}.{key}: '{prop}' is categorical; expected "
+                                      f"'{prop}: <one of {', '.join(allowed)}>'")
+                if isinstance(want, bool) or not isinstance(want, int | float) \
+                        or not math.isfinite(want) or (bound and want < 0 and prop == "size"):
+                    raise ConfigError(f"{where}.{key}: expected a finite number, got {want!r}")
+                if not bound:
+                    raise ConfigError(f"{where}.{key}: '{prop}' is numeric; expected "
+                                      f"'{prop}_min' / '{prop}_max'")
+            elif want not in allowed:
+                raise ConfigError(f"{where}.{key}: expected one of {list(allowed)}, got {want!r}")
+
+
+def _filter_keys(properties: Mapping[str, tuple[str, ...] | None]) -> list[str]:
+    keys: list[str] = []
+    for p, allowed in properties.items():
+        keys += [p] if allowed is not None else [f"{p}_min", f"{p}_max"]
+    return keys
 
 
 class RewardRule(ObjectFilter):
-    event: Literal["picked", "dropped", "action"]
-    action_name: Literal["find", "goto", "pick", "drop"] | None = None
-    reward: float
+    event: str = Field(description="an object event of the world, 'action' or 'world'")
+    action_name: str | None = Field(None, description="with event 'action': only this skill")
+    reward: float = Field(allow_inf_nan=False)
 
 
 class EvaluationConfig(StrictModel):
     every: int = Field(10, ge=1, description="evaluate the greedy policy every this many experiences")
-    episodes: int = Field(20, ge=1, description="evaluation episodes per evaluation")
+    episodes: int = Field(20, ge=1, le=100_000, description="evaluation episodes per evaluation")
     seed: int = Field(1_000_000, ge=0, description="base seed of the fixed evaluation layouts")
 
 
 class TaskConfig(StrictModel):
+    """A task file: the episode rules and rewards of a task, and how it is learned."""
+
     name: str = "forage"
     rewards: list[RewardRule] = Field(default_factory=lambda: [RewardRule(event="picked", reward=1.0)])
     terminate_when: ObjectFilter | None = Field(default_factory=ObjectFilter)
     gamma: float = Field(0.9, ge=0, lt=1)
-    max_actions: int = Field(20, ge=1)
-    start_holding: bool = False
+    max_actions: int = Field(20, ge=1, le=100_000)
+    start_holding: bool | float = Field(False, description="true / false, or a probability")
     evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
+    learning: LearningConfig = Field(default_factory=LearningConfig)
+
+    @field_validator("start_holding")
+    @classmethod
+    def _probability(cls, v: bool | float) -> bool | float:
+        if not isinstance(v, bool) and not 0.0 <= v <= 1.0:
+            raise ValueError(f"expected true, false or a probability in [0, 1], got {v!r}")
+        return v
 
 
+#: Kept for readers of older code: a task file is a TaskConfig.
+TrainConfig = TaskConfig
 FORAGE = TaskConfig()
 
 
-def _props(obj: WorldObject | HeldObject) -> tuple[str, str, float]:
-    return obj.color, obj.shape, obj.size
+def load_task(path: Path | str, world_kind: Any = None) -> TaskConfig:
+    """Load a task YAML; with ``world_kind``, also check its filters against that world."""
+    task = load_config(TaskConfig, path)
+    if world_kind is not None:
+        check_task(task, world_kind, str(path))
+    return task
 
 
-def reward_for(task: TaskConfig, result: ActionResult, objects: dict[int, WorldObject],
-               held: WorldObject | None) -> float:
-    """Reward of one executed action under ``task`` (first matching rule, else 0)."""
+def check_task(task: TaskConfig, world_kind: Any, source: str = "task") -> None:
+    """One-line ConfigError unless the task's events, skills and filters fit the world."""
+    props = world_kind.object_properties
+    events = (*world_kind.events, *GENERIC_EVENTS)
+    for i, rule in enumerate(task.rewards):
+        where = f"{source}: key 'rewards.{i}"
+        if rule.event not in events:
+            raise ConfigError(f"{where}.event': expected one of {list(events)}, got {rule.event!r}")
+        if rule.action_name is not None and rule.action_name not in world_kind.skills:
+            raise ConfigError(f"{where}.action_name': expected one of {list(world_kind.skills)}, "
+                              f"got {rule.action_name!r}")
+        rule.check(props, f"{where}")
+    if task.terminate_when is not None:
+        task.terminate_when.check(props, f"{source}: key 'terminate_when")
+
+
+def reward_for(task: TaskConfig, result: SkillResult) -> float:
+    """Reward of one executed skill under ``task`` (first matching rule, else 0)."""
     for rule in task.rewards:
-        if rule.event == "picked":
-            if result.picked is None or held is None:
-                continue
-            if rule.matches(*_props(held)):
-                return rule.reward
-        elif rule.event == "dropped":
-            if result.dropped is None or result.dropped not in objects:
-                continue
-            if rule.matches(*_props(objects[result.dropped])):
-                return rule.reward
-        else:  # any action
-            if rule.action_name is not None and rule.action_name != result.action:
+        if rule.event == "action":
+            if rule.action_name is not None and rule.action_name != result.skill:
                 continue
             return rule.reward
+        if rule.event == "world":
+            if result.world_reward == 0.0:
+                continue
+            return rule.reward * result.world_reward
+        for ev in result.events:
+            if ev.kind == rule.event and rule.matches(ev.object):
+                return rule.reward
     return 0.0
 
 
-def is_terminal(task: TaskConfig, held: WorldObject | HeldObject | None) -> bool:
+def is_terminal(task: TaskConfig, held: JSONDict | None) -> bool:
     """Whether the episode ends in this state (an object matching ``terminate_when`` is held)."""
     f = task.terminate_when
-    return f is not None and held is not None and f.matches(*_props(held))
+    return f is not None and held is not None and f.matches(held)
 
 
-assert set(ACTIONS) == {"find", "goto", "pick", "drop"}
+def reward_range(task: TaskConfig) -> Sequence[float]:
+    """Every reward a rule can give, and 0 (no rule matched)."""
+    return [r.reward for r in task.rewards] + [0.0]

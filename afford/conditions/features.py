@@ -1,15 +1,18 @@
-"""The feature language of the outcome conditions, declared in one place (paper 2.1, Table 1).
+"""Feature languages: the vocabulary the outcome conditions' rules are written in (paper 2.1).
 
-Every learned rule is a conjunction of tests over these features. Object features are about the
-*closest visible object* ``x = snapshot.visible[0]`` and about the held object; scene features
-summarise the snapshot. The feature matrix produced by :func:`featurize` is float64 with
+Every learned rule is a conjunction of tests over the features of a world's *declared*
+:class:`FeatureLanguage` (the foraging world's is in ``afford/worlds/foraging/language.py``;
+docs/worlds.md shows how to declare one). A feature matrix is float64 with
 
 - booleans as 0.0 / 1.0 (never NaN),
-- numeric values in mm / rad / counts, NaN when the object is missing,
-- categorical values as integer codes in the order of :data:`afford.types.COLORS` /
-  :data:`afford.types.SHAPES`, NaN when the object is missing.
+- numeric values in the feature's unit, NaN when the thing it describes is missing,
+- categorical values as integer codes in the order of the feature's ``categories``, NaN when
+  missing.
 
-Any comparison test on NaN is False, so ``size(x) <= 250`` implies ``visible(x)``.
+Any comparison test on NaN is False, so ``size(x) <= 250`` implies that x exists.
+*Relational* features (:class:`Relation`) are booleans derived from two categorical features of
+the language, e.g. "the colour of the held object equals the colour of x"; the language computes
+them, so a world only declares them.
 
 :class:`FeatureSpace` also describes plain numeric matrices (generic mode of
 :class:`afford.conditions.ga.RuleListClassifier`), where columns are named ``x0, x1, ...`` and
@@ -19,13 +22,12 @@ categorical columns compare raw values.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from afford.types import COLORS, SHAPES, Snapshot
 
 FeatureKind = Literal["bool", "num", "cat"]
 
@@ -43,6 +45,7 @@ class Feature:
     description: str = ""
     template: str = "{name}"
     categories: tuple[str, ...] | None = None
+    unit: str = ""
 
     @property
     def label(self) -> str:
@@ -141,57 +144,63 @@ class FeatureSpace:
         )
 
 
-# The snapshot feature language. Order = columns of featurize().
-SNAPSHOT_FEATURES: tuple[Feature, ...] = (
-    Feature("visible", "bool", "an object is in view (x exists)", "{name}(x)"),
-    Feature("size", "num", "size of x, mm", "{name}(x)"),
-    Feature("distance", "num", "distance from the gripper point to x's nearest surface, mm",
-            "{name}(x)"),
-    Feature("bearing", "num", "bearing of x relative to the heading, rad", "{name}(x)"),
-    Feature("color", "cat", "colour of x", "{name}(x)", COLORS),
-    Feature("shape", "cat", "shape of x", "{name}(x)", SHAPES),
-    Feature("holding", "bool", "the gripper holds an object", "{name}(x)"),
-    Feature("held_size", "num", "size of the held object, mm", "{name}(x)"),
-    Feature("held_color", "cat", "colour of the held object", "{name}(x)", COLORS),
-    Feature("held_shape", "cat", "shape of the held object", "{name}(x)", SHAPES),
-    Feature("n_visible", "num", "number of visible objects"),
-    Feature("min_sonar", "num", "nearest sonar range, mm"),
-)
-SNAPSHOT_SPACE = FeatureSpace(SNAPSHOT_FEATURES, name="snapshot")
-FEATURE_NAMES: tuple[str, ...] = SNAPSHOT_SPACE.names
+@dataclass(frozen=True)
+class Relation:
+    """A relational feature: the boolean ``left == right`` over two categorical features with the
+    same categories; 0 when either is missing (NaN)."""
 
-_COLOR_CODE = {c: float(i) for i, c in enumerate(COLORS)}
-_SHAPE_CODE = {s: float(i) for i, s in enumerate(SHAPES)}
-_NAN = float("nan")
+    name: str
+    left: str
+    right: str
+    description: str = ""
+    template: str = "{name}"
 
 
-def _code(table: dict[str, float], value: str) -> float:
-    # An unknown category (not in afford.types) is treated as missing rather than crashing.
-    return table.get(value, _NAN)
+class FeatureLanguage:
+    """A world's declared feature language: base features computed by the world from one
+    snapshot (``row``), followed by the relational features derived from them.
 
+    ``space`` orders the columns of :meth:`featurize`: base features, then relations.
+    """
 
-def featurize_one(s: Snapshot) -> list[float]:
-    """One snapshot -> one row of the feature matrix (column order of SNAPSHOT_FEATURES)."""
-    x = s.visible[0] if s.visible else None
-    h = s.held if s.holding else None
-    return [
-        1.0 if x is not None else 0.0,
-        x.size if x is not None else _NAN,
-        x.distance if x is not None else _NAN,
-        x.bearing if x is not None else _NAN,
-        _code(_COLOR_CODE, x.color) if x is not None else _NAN,
-        _code(_SHAPE_CODE, x.shape) if x is not None else _NAN,
-        1.0 if s.holding else 0.0,
-        h.size if h is not None else _NAN,
-        _code(_COLOR_CODE, h.color) if h is not None else _NAN,
-        _code(_SHAPE_CODE, h.shape) if h is not None else _NAN,
-        float(len(s.visible)),
-        min(s.sonar) if s.sonar else _NAN,
-    ]
+    def __init__(self, name: str, features: Sequence[Feature],
+                 row: Callable[[Any], Sequence[float]],
+                 relations: Sequence[Relation] = ()) -> None:
+        base = FeatureSpace(tuple(features), name=name)
+        pairs: list[tuple[int, int]] = []
+        for r in relations:
+            try:
+                li, ri = base.index(r.left), base.index(r.right)
+            except KeyError as e:
+                raise ValueError(f"relation {r.name!r}: unknown feature {e.args[0]!r}") from None
+            lf, rf = base[li], base[ri]
+            if lf.kind != "cat" or rf.kind != "cat" or lf.categories != rf.categories:
+                raise ValueError(f"relation {r.name!r}: expected two categorical features with "
+                                 f"the same categories, got {lf.name} and {rf.name}")
+            pairs.append((li, ri))
+        extra = tuple(Feature(r.name, "bool", r.description or f"{r.left} == {r.right}",
+                              r.template) for r in relations)
+        self.name = name
+        self.base = base
+        self.relations = tuple(relations)
+        self.space = FeatureSpace(base.features + extra, name=name)
+        self._row = row
+        self._pairs = pairs
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.space.names
 
-def featurize(snapshots: Sequence[Snapshot]) -> np.ndarray:
-    """Snapshots -> feature matrix of shape (n, len(SNAPSHOT_FEATURES)), float64."""
-    if len(snapshots) == 0:
-        return np.zeros((0, SNAPSHOT_SPACE.dim), dtype=np.float64)
-    return np.array([featurize_one(s) for s in snapshots], dtype=np.float64)
+    def featurize(self, snapshots: Sequence[Any]) -> np.ndarray:
+        """Snapshots -> feature matrix of shape (n, space.dim), float64."""
+        if len(snapshots) == 0:
+            return np.zeros((0, self.space.dim), dtype=np.float64)
+        X = np.array([self._row(s) for s in snapshots], dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != self.base.dim:
+            raise ValueError(f"language {self.name!r}: the world's row() returned "
+                             f"{X.shape[-1] if X.ndim else 0} values, expected {self.base.dim}")
+        if not self._pairs:
+            return X
+        with np.errstate(invalid="ignore"):
+            rel = [(X[:, li] == X[:, ri]).astype(np.float64) for li, ri in self._pairs]
+        return np.column_stack([X, *rel])

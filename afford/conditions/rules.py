@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from afford.conditions.features import SNAPSHOT_SPACE, FeatureSpace
+from afford.conditions.features import FeatureSpace
 from afford.errors import AffordError
 
 #: Labels of the outcome conditions (paper 2.2: triple-valued).
@@ -120,7 +120,7 @@ class RuleList:
 
     rules: tuple[Rule, ...]
     default: Any
-    space: FeatureSpace = field(default=SNAPSHOT_SPACE, compare=False)
+    space: FeatureSpace = field(compare=False)
 
     # -- evaluation -------------------------------------------------------------------------
     def regions(self, X: np.ndarray) -> np.ndarray:
@@ -182,7 +182,7 @@ class RuleList:
         }
 
     @staticmethod
-    def from_dict(d: Any, space: FeatureSpace = SNAPSHOT_SPACE,
+    def from_dict(d: Any, space: FeatureSpace,
                   labels: Sequence[Any] | None = CONDITION_LABELS, key: str = "") -> RuleList:
         """Validate structured data; ``labels`` = allowed labels (None: any str / int)."""
         pre = f"{key}." if key else ""

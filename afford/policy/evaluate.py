@@ -2,7 +2,8 @@
 
 Measured as in the paper's Figure 4: the mean discounted return sum_t gamma^t r_t of the greedy
 policy (eq. 8) over ``evaluation.episodes`` episodes whose layouts come from fixed seeds, with a
-95% confidence interval (normal approximation, 1.96 standard errors).
+95% confidence interval (normal approximation, 1.96 standard errors). The episodes are the
+engine's (:func:`afford.episode.run_episode`), in a world of their own.
 
 The simulator is deterministic, so an evaluation episode's return depends only on the greedy
 actions in the internal states it passes through. Each episode remembers those (state, action)
@@ -12,18 +13,15 @@ choices; it is re-simulated only when one of them changed or the representation 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from afford.config import WorldConfig
-from afford.simulate import episode_rng
-from afford.tasks import TaskConfig, is_terminal, reward_for
-from afford.world import World, run_action
-
-if TYPE_CHECKING:
-    from afford.policy.learner import Learner
+from afford.episode import run_episode
+from afford.policy.agent import Agent
+from afford.runs import episode_rng
+from afford.tasks import TaskConfig
 
 
 @dataclass
@@ -33,39 +31,43 @@ class _Episode:
     discounted_return: float
 
 
+@dataclass
+class _Greedy:
+    """The agent's greedy policy, remembering each (state, action) it chose."""
+
+    agent: Agent
+    choices: list[tuple[str, str]] = field(default_factory=list)
+
+    def act(self, snapshot: Any) -> str:
+        state, _ = self.agent.label(snapshot)
+        action = self.agent.greedy_action(state)
+        self.choices.append((state, action))
+        return action
+
+
 class Evaluator:
-    def __init__(self, world: WorldConfig, task: TaskConfig) -> None:
-        self.world = World(world)
+    def __init__(self, world: Any, task: TaskConfig) -> None:
+        """``world``: a running world of the learner's kind, used only for evaluation."""
+        self.world = world
         self.task = task
         self.cache: dict[int, _Episode] = {}
         self.episodes_simulated = 0
 
-    def _run(self, learner: Learner, i: int) -> _Episode:
-        task = self.task
-        snap = self.world.reset(episode_rng(task.evaluation.seed, i),
-                                start_holding=task.start_holding)
-        choices: list[tuple[str, str]] = []
-        ret = 0.0
-        for t in range(task.max_actions):
-            state, _ = learner.label(snap)
-            action = learner.greedy_action(state)
-            choices.append((state, action))
-            res = run_action(self.world, action)
-            snap = self.world.snapshot()
-            ret += task.gamma**t * reward_for(task, res, self.world.objects, self.world.held)
-            if is_terminal(task, self.world.held):
-                break
+    def _run(self, agent: Agent, i: int) -> _Episode:
+        policy = _Greedy(agent)
+        end = run_episode(self.world, self.task, policy,
+                          episode_rng(self.task.evaluation.seed, i), index=i)
         self.episodes_simulated += 1
-        return _Episode(learner.split_version, choices, ret)
+        return _Episode(agent.split_version, policy.choices, end.discounted)
 
-    def evaluate(self, learner: Learner) -> tuple[float, float, float]:
+    def evaluate(self, agent: Agent) -> tuple[float, float, float]:
         """Mean discounted return of the greedy policy and its 95% confidence interval."""
         returns = []
         for i in range(self.task.evaluation.episodes):
             ep = self.cache.get(i)
-            if (ep is None or ep.version != learner.split_version
-                    or any(learner.greedy_action(s) != a for s, a in ep.choices)):
-                ep = self._run(learner, i)
+            if (ep is None or ep.version != agent.split_version
+                    or any(agent.greedy_action(s) != a for s, a in ep.choices)):
+                ep = self._run(agent, i)
                 self.cache[i] = ep
             returns.append(ep.discounted_return)
         r = np.asarray(returns)

@@ -17,15 +17,13 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
-from afford.types import ACTIONS
-
 Pair = tuple[str, str]  # (source state p, action a)
 
 
 class Model:
     """Counts of experiences per (source state, action), from which F and R are estimated."""
 
-    def __init__(self, actions: tuple[str, ...] = ACTIONS) -> None:
+    def __init__(self, actions: tuple[str, ...]) -> None:
         if len(actions) == 0:
             raise ValueError("Model: expected at least one action, got an empty tuple")
         if len(set(actions)) != len(actions):

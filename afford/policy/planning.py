@@ -23,7 +23,6 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from afford.policy.model import Model
-from afford.types import ACTIONS
 
 QTable = dict[str, np.ndarray]
 
@@ -116,7 +115,7 @@ def value_iteration(
 def greedy(
     Q: Mapping[str, np.ndarray],  # noqa: N803 (paper notation)
     state: str,
-    actions: Sequence[str] = ACTIONS,
+    actions: Sequence[str],
     atol: float = 1e-12,
 ) -> str:
     """pi(s) = argmax_a Q(s, a) (eq. 8).
@@ -143,7 +142,7 @@ def values(Q: Mapping[str, np.ndarray]) -> dict[str, float]:  # noqa: N803 (pape
 
 def policy(
     Q: Mapping[str, np.ndarray],  # noqa: N803 (paper notation)
-    actions: Sequence[str] = ACTIONS,
+    actions: Sequence[str],
 ) -> dict[str, str]:
     """The greedy action of every state of ``Q`` (eq. 8)."""
     return {s: greedy(Q, s, actions) for s in Q}

@@ -2,38 +2,24 @@
 
 Every representation compared in the paper (section 4) sits behind :class:`Representation`:
 
-- ``expert`` — the hand-designed five-state space of Figure 2(a), from ground truth;
-- ``discretized:N`` — held object's size, colour, shape and the closest visible object's size,
-  colour, shape and distance, sizes and distances binned to N mm;
-- ``acquired`` — learned outcome conditions plus task-specific splits. It is built elsewhere
-  (it needs learned conditions and the split history): subclass :class:`Representation` and pass
-  an instance to :func:`parse_representation` as ``acquired``.
+- ``acquired`` — learned outcome conditions plus task-specific splits (this module, for every
+  world);
+- a world's own comparison representations, declared in its ``WorldKind.representations``
+  (foraging: ``expert``, the five states of Figure 2(a), and ``discretized:N``;
+  ``afford/worlds/foraging/representations.py``).
+
+A spec is ``kind[:argument]``; :func:`build_representation` resolves it for a world.
 """
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from afford.config import WorldConfig
 from afford.errors import AffordError
-from afford.types import Snapshot
-
-REPRESENTATION_KINDS: tuple[str, ...] = ("acquired", "expert", "discretized")
-
-#: Labels of the expert representation, in the order of Figure 2(a).
-EXPERT_STATES: tuple[str, ...] = (
-    "nothing_visible",
-    "large_visible",
-    "small_far",
-    "small_reach",
-    "holding",
-)
-
 
 class Representation(ABC):
     """Maps snapshots to internal-state labels (strings)."""
@@ -41,115 +27,46 @@ class Representation(ABC):
     name: str
 
     @abstractmethod
-    def label(self, snapshot: Snapshot) -> str:
+    def label(self, snapshot: Any) -> str:
         """The internal state of one snapshot."""
 
-    def labels(self, snapshots: Iterable[Snapshot]) -> list[str]:
+    def labels(self, snapshots: Iterable[Any]) -> list[str]:
         """The internal states of many snapshots (override for a vectorised version)."""
         return [self.label(s) for s in snapshots]
 
 
-class ExpertRepresentation(Representation):
-    """The hand-designed five states of the foraging task, from ground truth.
+def parse_spec(spec: object, choices: Sequence[str] = ("acquired",)) -> tuple[str, str | None]:
+    """Split a representation spec ``kind[:argument]`` and check that the kind is a choice."""
+    if not isinstance(spec, str) or not spec.strip():
+        raise _bad_spec(spec, choices)
+    kind, sep, arg = spec.strip().partition(":")
+    if kind not in choices or (sep and not arg):
+        raise _bad_spec(spec, choices)
+    return kind, (arg if sep else None)
 
-    Uses the world's grip limits as the paper's Table 1 does for pick: an object is small when
-    ``size <= gripper.max_size`` and within reach when ``distance <= gripper.reach``. Only the
-    closest visible object (``snapshot.visible[0]``) is considered.
+
+def _bad_spec(spec: object, choices: Sequence[str]) -> AffordError:
+    return AffordError(f"representation: expected one of {', '.join(choices)} "
+                       f"(kind[:argument], e.g. discretized:10), got {spec!r}")
+
+
+def representation_choices(world_kind: Any) -> tuple[str, ...]:
+    """The representation kinds a world offers: ``acquired`` plus its own comparisons."""
+    return ("acquired", *world_kind.representations)
+
+
+def build_representation(spec: str, world_kind: Any, world_cfg: Any,
+                         acquired: Representation | None = None) -> Representation:
+    """Build the representation named by ``spec`` for a world.
+
+    ``acquired`` is the learned representation (it needs learned conditions, made by the
+    caller); ``'acquired'`` returns it and is an error when it is not given.
     """
-
-    name = "expert"
-
-    def __init__(self, world: WorldConfig) -> None:
-        self.max_size = float(world.gripper.max_size)
-        self.reach = float(world.gripper.reach)
-
-    def label(self, snapshot: Snapshot) -> str:
-        if snapshot.holding:
-            return "holding"
-        x = snapshot.closest
-        if x is None:
-            return "nothing_visible"
-        if x.size > self.max_size:
-            return "large_visible"
-        if x.distance > self.reach:
-            return "small_far"
-        return "small_reach"
-
-
-def _bin(value: float, width: float) -> int:
-    return math.floor(value / width)
-
-
-def _format_width(width: float) -> str:
-    return str(int(width)) if float(width).is_integer() else repr(float(width))
-
-
-class DiscretizedRepresentation(Representation):
-    """Held object and closest visible object with sizes and distances binned to ``bin_mm``.
-
-    Label format: ``h=<colour>,<shape>,s<size bin>|x=<colour>,<shape>,s<size bin>,d<distance
-    bin>``, with ``-`` for an absent object, e.g. ``h=-|x=red,circle,s24,d51`` for ``bin_mm``
-    = 10, a 240-249 mm red circle 510-519 mm away and an empty gripper. Bin k covers
-    [k * bin_mm, (k + 1) * bin_mm).
-    """
-
-    def __init__(self, bin_mm: float) -> None:
-        bin_mm = float(bin_mm)
-        if not (bin_mm > 0) or not math.isfinite(bin_mm):
-            raise ValueError(f"bin_mm: expected a finite number > 0, got {bin_mm!r}")
-        self.bin_mm = bin_mm
-        self.name = f"discretized:{_format_width(bin_mm)}"
-
-    def label(self, snapshot: Snapshot) -> str:
-        w = self.bin_mm
-        h = snapshot.held
-        held = "-" if h is None else f"{h.color},{h.shape},s{_bin(h.size, w)}"
-        x = snapshot.closest
-        seen = (
-            "-" if x is None else f"{x.color},{x.shape},s{_bin(x.size, w)},d{_bin(x.distance, w)}"
-        )
-        return f"h={held}|x={seen}"
-
-
-def _bad_spec(spec: str) -> AffordError:
-    return AffordError(
-        f"representation: expected 'acquired', 'expert' or 'discretized:N' with N > 0 (mm), "
-        f"got {spec!r}"
-    )
-
-
-def parse_spec(spec: str) -> tuple[str, float | None]:
-    """Validate a representation spec: ('acquired', None), ('expert', None) or ('discretized', N)."""
-    if not isinstance(spec, str):
-        raise _bad_spec(repr(spec))
-    s = spec.strip()
-    if s in ("acquired", "expert"):
-        return s, None
-    kind, sep, arg = s.partition(":")
-    if kind == "discretized" and sep:
-        try:
-            n = float(arg)
-        except ValueError:
-            raise _bad_spec(spec) from None
-        if n > 0 and math.isfinite(n):
-            return "discretized", n
-    raise _bad_spec(spec)
-
-
-def parse_representation(
-    spec: str, world: WorldConfig, acquired: Representation | None = None
-) -> Representation:
-    """Build the representation named by ``spec``.
-
-    ``acquired`` is the hook for the learned representation: ``'acquired'`` returns it, and is
-    an error when it is not given.
-    """
-    kind, n = parse_spec(spec)
-    if kind == "expert":
-        return ExpertRepresentation(world)
-    if kind == "discretized":
-        assert n is not None
-        return DiscretizedRepresentation(n)
+    kind, arg = parse_spec(spec, representation_choices(world_kind))
+    if kind != "acquired":
+        return world_kind.representations[kind](arg, world_cfg)
+    if arg is not None:
+        raise AffordError(f"representation 'acquired': takes no argument, got {spec!r}")
     if acquired is None:
         raise AffordError(
             "representation 'acquired': expected learned outcome conditions to build it from, "
@@ -170,10 +87,8 @@ class AcquiredRepresentation(Representation):
     name = "acquired"
 
     def __init__(self, conditions: Any) -> None:
-        from afford.conditions.features import featurize
-
         self.conditions = conditions
-        self._featurize = featurize
+        self._featurize = conditions.language.featurize
         self.splits: list[tuple[str, Any]] = []  # (state label, RuleList predicting 0/1)
 
     def add_split(self, state: str, rule_list: Any) -> tuple[str, str]:
@@ -184,7 +99,7 @@ class AcquiredRepresentation(Representation):
         self.splits[i] = (self.splits[i][0], rule_list)
 
     def labels_of_features(self, X: np.ndarray, upto: int | None = None) -> list[str]:
-        """Labels from a feature matrix made by ``afford.conditions.features.featurize``.
+        """Labels from a feature matrix made by the conditions' feature language.
 
         ``upto`` applies only the first ``upto`` splits (the labels before split ``upto``).
         """
@@ -198,11 +113,11 @@ class AcquiredRepresentation(Representation):
                 labels[r] = f"{state}:{int(p)}"
         return [str(s) for s in labels]
 
-    def features(self, snapshots: Iterable[Snapshot]) -> np.ndarray:
+    def features(self, snapshots: Iterable[Any]) -> np.ndarray:
         return self._featurize(list(snapshots))
 
-    def label(self, snapshot: Snapshot) -> str:
+    def label(self, snapshot: Any) -> str:
         return self.labels_of_features(self._featurize([snapshot]))[0]
 
-    def labels(self, snapshots: Iterable[Snapshot]) -> list[str]:
+    def labels(self, snapshots: Iterable[Any]) -> list[str]:
         return self.labels_of_features(self._featurize(list(snapshots)))

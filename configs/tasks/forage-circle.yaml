@@ -2,7 +2,7 @@
 # circle gives +1 and ends the episode; picking up a square or triangle gives -0.2 and the robot must
 # `drop` it. It needs a different task-specific symbol than forage-red: a split on shape(x)
 # instead of colour(x) (a third of the objects are circles, so wrong grasps are common).
-# Mirrors afford.policy.learner.TrainConfig.
+# Mirrors afford.tasks.TaskConfig.
 name: forage-circle            # label written into run folders
 
 rewards:                       # ordered reward rules, first match wins; no match = reward 0

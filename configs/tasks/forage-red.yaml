@@ -2,7 +2,7 @@
 # a red object gives +1 and ends the episode; picking up any other object gives -1 and the robot
 # must `drop` it to continue. The learned vocabulary cannot see colour, so the acquired
 # representation has to discover a reinforcement-interval split (eq. 14) of the "small object
-# within reach" state by pick, on colour(x). Mirrors afford.policy.learner.TrainConfig.
+# within reach" state by pick, on colour(x). Mirrors afford.tasks.TaskConfig.
 name: forage-red               # label written into run folders
 
 rewards:                       # ordered reward rules, first match wins; no match = reward 0

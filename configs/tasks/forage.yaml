@@ -1,6 +1,6 @@
 # The paper's foraging task (section 4): reward 1 when an object is picked up; the episode ends
 # when an object is held; the gripper is empty at the start; the foraging world guarantees that
-# `find` succeeds. Mirrors afford.policy.learner.TrainConfig.
+# `find` succeeds. Mirrors afford.tasks.TaskConfig.
 name: forage                   # label written into run folders
 
 rewards:                       # ordered reward rules, first match wins; no match = reward 0

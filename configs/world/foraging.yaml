@@ -1,6 +1,8 @@
 # The paper's foraging world (section 4): enough objects, and a camera that sees the whole arena,
 # so that `find` always succeeds; object sizes spread around the 250 mm grip limit so that both
-# large (unpickable) and small objects are common. Units: mm, rad, s. Mirrors afford.config.WorldConfig.
+# large (unpickable) and small objects are common. Units: mm, rad, s. Mirrors afford.worlds.foraging.config.WorldConfig; episode rules
+# (length, start holding) are the task's: configs/tasks/explore.yaml.
+kind: foraging                 # world kind (afford.worlds registry)
 name: foraging                 # label written into run folders and logs
 
 physics:
@@ -45,8 +47,3 @@ objects:
   colors: [red, green, blue, yellow]   # colours drawn uniformly
   shapes: [circle, square, triangle]   # shapes drawn uniformly
   min_gap: 100.0               # minimum free space between placed bodies and walls, mm
-
-episode:
-  max_actions: 30              # actions per exploration episode before it is truncated
-  start_holding_prob: 0.25     # probability that an episode starts with an object already held (so pick/drop while holding are explored)
-  terminate_when_holding: false  # exploration keeps going after a pick (tasks decide termination themselves)

@@ -1,6 +1,7 @@
 # A sparse world for the paper's Figure 1: few objects and a short camera range, so that `find`
 # fails in a substantial share of attempts that start with nothing in view (its outcome is then
 # not a function of the snapshot: the find predictor must learn "undetermined" there).
+kind: foraging                 # world kind (afford.worlds registry)
 name: sparse                   # label written into run folders and logs
 
 physics:
@@ -45,8 +46,3 @@ objects:
   colors: [red, green, blue, yellow]   # colours drawn uniformly
   shapes: [circle, square, triangle]   # shapes drawn uniformly
   min_gap: 100.0               # minimum free space between placed bodies and walls, mm
-
-episode:
-  max_actions: 30              # actions per exploration episode before it is truncated
-  start_holding_prob: 0.25     # probability that an episode starts with an object already held (so pick/drop while holding are explored)
-  terminate_when_holding: false  # exploration keeps going after a pick (tasks decide termination themselves)

@@ -6,8 +6,8 @@ first (so that it can also run in exploration episodes that start holding).
 
 from __future__ import annotations
 
-from afford.config import WorldConfig
-from afford.types import Snapshot
+from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.types import Snapshot
 
 
 def expert_action(snap: Snapshot, cfg: WorldConfig) -> str:

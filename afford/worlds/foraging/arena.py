@@ -19,10 +19,11 @@ import math
 import numpy as np
 import pymunk
 
-from afford.config import WorldConfig
 from afford.errors import AffordError
-from afford.types import Pose, Rng, SeenObject, Snapshot
-from afford.world.objects import CAT_OBJECT, CAT_ROBOT, CAT_WALL, WorldObject
+from afford.types import Rng
+from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.objects import CAT_OBJECT, CAT_ROBOT, CAT_WALL, WorldObject
+from afford.worlds.foraging.types import Pose, SeenObject, Snapshot
 
 _SET_VELOCITY = pymunk.Body.velocity.fset
 _OBJECT_FILTER = pymunk.ShapeFilter(mask=CAT_OBJECT)
@@ -63,11 +64,11 @@ class World:
         self.trace: list[tuple[float, float, float, float]] = []
 
     # ---------------------------------------------------------------- construction
-    def reset(self, rng: Rng, start_holding: bool | None = None) -> Snapshot:
+    def reset(self, rng: Rng, start_holding: bool | float = False) -> Snapshot:
         """Build a fresh random layout from ``rng``; returns the first snapshot.
 
-        ``start_holding`` forces (True/False) or, if None, draws with probability
-        ``episode.start_holding_prob`` whether the robot starts holding an extra object.
+        ``start_holding`` forces (True/False) or, as a float, is the probability (drawn from
+        ``rng`` after the layout) that the robot starts holding an extra object.
         """
         cfg = self.cfg
         self.space = pymunk.Space()
@@ -114,8 +115,8 @@ class World:
             obj.x, obj.y = spot
             placed.append((obj.x, obj.y, obj.radius))
             self._add_object(obj)
-        if start_holding is None:
-            start_holding = bool(rng.random() < cfg.episode.start_holding_prob)
+        if not isinstance(start_holding, bool):
+            start_holding = bool(rng.random() < float(start_holding))
         if start_holding:
             extra = self._random_object(rng, oc.count)
             self.held = extra

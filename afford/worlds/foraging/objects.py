@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import pymunk
 
-from afford.types import HeldObject
+from afford.worlds.foraging.types import HeldObject
 
 #: Collision categories (bit masks) for shape filters.
 CAT_ROBOT = 0b001

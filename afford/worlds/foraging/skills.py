@@ -1,4 +1,4 @@
-"""The four closed-loop actions (DESIGN.md, "Actions"), run by the physics until they terminate.
+"""The four closed-loop skills of the foraging world (docs/foraging.md), run by the physics until they end.
 
 Each action observes the world through the camera only, is bounded by a timeout, and computes
 its own outcome from what it observed (never from learned classifiers):
@@ -25,8 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from afford.types import ACTIONS
-from afford.world.arena import World
+from afford.worlds.foraging.arena import World
+from afford.worlds.foraging.types import SKILLS as ACTIONS
 
 #: Control ticks the goto target may be out of view before goto gives up (occlusion flicker).
 GOTO_LOST_GRACE_TICKS = 3

@@ -1,0 +1,44 @@
+"""How a task is learned online: exploration and task-specific splitting (paper 3.2).
+
+The models mirror the ``learning:`` section of ``configs/tasks/*.yaml``; every key is commented
+there. The code defaults equal ``configs/tasks/forage.yaml`` (a test keeps them aligned).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from afford.conditions.ga import GAConfig
+from afford.config import StrictModel
+
+
+class SplitConfig(StrictModel):
+    """Task-specific state splitting (paper 3.2)."""
+
+    enabled: bool = Field(True, description="search for splits (acquired representation only)")
+    epsilon: float = Field(0.05, gt=0, description="bipartition threshold of eq. 13 / 14")
+    min_experiences: int = Field(8, ge=2, description="|E_{a,s}| needed before (s, a) is examined")
+    min_block: int = Field(3, ge=1, description="experiences each block must hold")
+    coverage: float = Field(0.85, gt=0.5, le=1, description="classifier coverage needed to split")
+    folds: int = Field(5, ge=2, description="cross-validation folds of the coverage estimate")
+    every: int = Field(5, ge=1, description="search for splits every this many experiences")
+    retry_growth: float = Field(1.25, ge=1, description="re-examine a rejected (s, a, kind) once "
+                                                       "|E_{a,s}| grew by this factor")
+    max_splits: int = Field(8, ge=0, description="upper bound on splits per run")
+    ga: GAConfig = Field(default_factory=lambda: GAConfig(
+        population=30, generations=30, patience=8, max_rules=2, max_tests=2, init_rules=2,
+        rule_penalty=0.02, test_penalty=0.005, refine_every=10))
+
+
+class LearningConfig(StrictModel):
+    """Online learning settings."""
+
+    experiences: int = Field(300, ge=1, description="task experiences per run")
+    epsilon: float = Field(0.1, ge=0, le=1, description="share of uniformly random actions")
+    bonus: float = Field(0.3, ge=0, description="scale of the exploration bonus (see bonus_kind)")
+    bonus_kind: Literal["count", "ucb"] = Field(
+        "count", description="count: bonus * R_max / sqrt(n(s, a)) on tried pairs; ucb: "
+                             "bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1)) on every pair")
+    split: SplitConfig = Field(default_factory=SplitConfig)
