@@ -72,10 +72,10 @@ class TrainResult:
 def check_representation(spec: str, world_cfg: Any, conditions: Path | None) -> Representation:
     """Build the representation ``spec`` for the world (validates everything; writes nothing)."""
     from afford.learn_conditions import load_conditions
-    from afford.policy.states import parse_spec, representation_choices
+    from afford.policy.states import check_spec
 
     kind = kind_of(world_cfg)
-    rkind, _ = parse_spec(spec, representation_choices(kind))
+    rkind, _ = check_spec(spec, kind)
     acquired = None
     if rkind == "acquired":
         if conditions is None:

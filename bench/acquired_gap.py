@@ -20,10 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from afford.config import load_world
+from afford.worlds.foraging.config import load_world
 from afford.policy.evaluate import Evaluator
-from afford.policy.learner import load_task, run_train_policy
-from afford.types import ACTIONS
+from afford.tasks import load_task
+from afford.train_policy import run_train_policy
+from afford.worlds.foraging.types import SKILLS as ACTIONS
 
 ROOT = Path(__file__).resolve().parent.parent
 

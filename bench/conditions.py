@@ -16,6 +16,8 @@ Without ``--log`` the experiences are simulated once (``afford.simulate``) into
 
 from __future__ import annotations
 
+from afford.worlds.foraging import KIND  # noqa: E402
+
 import argparse
 import itertools
 import sys
@@ -31,14 +33,17 @@ sys.path.insert(0, str(ROOT))
 
 from afford.conditions.ga import GAConfig, RuleListClassifier  # noqa: E402
 from afford.conditions.learn import (  # noqa: E402
-    CONDITION_NAMES,
+    condition_names,
     ConditionsConfig,
     _prepare,
     learn_conditions,
 )
-from afford.config import load_config, load_world  # noqa: E402
+from afford.config import load_config
+from afford.worlds.foraging.config import load_world  # noqa: E402
 from afford.logs import read_log  # noqa: E402
 from afford.types import Experience  # noqa: E402
+
+CONDITION_NAMES = condition_names(KIND.skills)
 
 
 def experiences_for(world: Path, n: int, seed: int, log: Path | None,
@@ -66,7 +71,7 @@ def bench_sizes(exps: list[Experience], sizes: list[int], cfg: ConditionsConfig,
     for n in sizes:
         sub = exps[:n]
         t0 = time.perf_counter()
-        conds = learn_conditions(sub, cfg, np.random.default_rng(cfg.seed))
+        conds = learn_conditions(sub, cfg, np.random.default_rng(cfg.seed), KIND.skills, KIND.language)
         ga_time = time.perf_counter() - t0
         data = _prepare(sub, cfg.held_out, np.random.default_rng(cfg.seed))  # same split
         table = Table(title=f"{len(sub)} experiences: GA all 8 conditions in {ga_time:.2f} s")

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pymunk
 
-from afford.config import load_world
+from afford.worlds.foraging.config import load_world
 from afford.simulate import episode_rng, run_simulate
-from afford.world import World
+from afford.worlds.foraging import ForagingWorld as World
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -22,6 +22,8 @@ configs/world/foraging.yaml with configs/conditions.yaml (afford learn-condition
 
 from __future__ import annotations
 
+from afford.worlds.foraging import KIND  # noqa: E402
+
 import argparse
 import functools
 import os
@@ -33,10 +35,13 @@ from pathlib import Path
 
 import numpy as np
 
-from afford.conditions.learn import ConditionsConfig, run_learn_conditions
-from afford.config import load_config, load_world
+from afford.conditions.learn import ConditionsConfig
+from afford.learn_conditions import run_learn_conditions
+from afford.config import load_config
+from afford.worlds.foraging.config import load_world
 from afford.policy import learner as learner_mod
-from afford.policy.learner import TrainConfig, load_task, run_train_policy
+from afford.tasks import TrainConfig, load_task
+from afford.train_policy import run_train_policy
 from afford.simulate import run_simulate
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -4,10 +4,13 @@ from pathlib import Path
 
 import pytest
 
-from afford.config import WorldConfig, load_world
+from afford.tasks import TaskConfig, load_task
+from afford.worlds.foraging.config import WorldConfig, load_world
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
+#: The exploration task of ``afford simulate`` (episode rules of exploration runs).
+EXPLORE: TaskConfig = load_task(CONFIGS / "tasks" / "explore.yaml")
 
 
 @pytest.fixture(scope="session")
@@ -26,5 +29,5 @@ def small_log(tmp_path_factory: pytest.TempPathFactory, foraging: WorldConfig) -
     from afford.simulate import run_simulate
 
     d = tmp_path_factory.mktemp("small_log")
-    run_simulate(foraging, d, experiences=150, seed=3, progress=False)
+    run_simulate(foraging, EXPLORE, d, experiences=150, seed=3, progress=False)
     return d

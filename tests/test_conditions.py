@@ -2,27 +2,30 @@
 
 from __future__ import annotations
 
+from afford.worlds.foraging import KIND  # noqa: E402
+
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from afford.conditions.features import FEATURE_NAMES, featurize
+from afford.worlds.foraging.language import FEATURE_NAMES, SNAPSHOT_SPACE, featurize
 from afford.conditions.ga import GAConfig
 from afford.conditions.learn import (
-    CONDITION_NAMES,
+    condition_names,
     Condition,
     Conditions,
     ConditionsConfig,
     ConditionsFileError,
     Scores,
     learn_conditions,
-    run_learn_conditions,
 )
+from afford.learn_conditions import load_conditions, run_learn_conditions, save_conditions
 from afford.conditions.rules import RuleFormatError, RuleList
 from afford.errors import AffordError
-from afford.types import Experience, HeldObject, Pose, SeenObject, Snapshot
+from afford.types import Experience
+from afford.worlds.foraging.types import HeldObject, Pose, SeenObject, Snapshot
 
 # --------------------------------------------------------------------------- helpers
 
@@ -35,6 +38,8 @@ PICK_PRE = {
     ],
     "default": "failure",
 }
+
+CONDITION_NAMES = condition_names(KIND.skills)
 
 
 def visible_rl(yes: str, no: str) -> dict:
@@ -57,8 +62,8 @@ TABLE1 = {  # paper Table 1 (find.pre undetermined where nothing is visible, pap
 
 def table1() -> Conditions:
     empty = Scores(0, None, 0.0, 0.0)
-    return Conditions({n: Condition(n, RuleList.from_dict(TABLE1[n]), empty, empty)
-                       for n in CONDITION_NAMES}, seed=0)
+    return Conditions({n: Condition(n, RuleList.from_dict(TABLE1[n], SNAPSHOT_SPACE), empty, empty)
+                       for n in CONDITION_NAMES}, KIND.skills, KIND.language, seed=0)
 
 
 def snap(visible: tuple[SeenObject, ...] = (), held: HeldObject | None = None) -> Snapshot:
@@ -121,7 +126,7 @@ FAST = ConditionsConfig(ga=GAConfig(population=40, generations=60, patience=20),
 
 
 def test_rule_text_in_the_paper_notation() -> None:
-    rl = RuleList.from_dict(PICK_PRE)
+    rl = RuleList.from_dict(PICK_PRE, SNAPSHOT_SPACE)
     assert rl.lines() == [
         "visible(x) & size(x) <= 249.6 & distance(x) <= 497 -> success",
         "holding(x) -> success",
@@ -130,13 +135,13 @@ def test_rule_text_in_the_paper_notation() -> None:
     neg = RuleList.from_dict({"rules": [{"tests": [
         {"feature": "visible", "op": "==", "value": False},
         {"feature": "held_color", "op": "!=", "value": "red"}], "label": "failure"}],
-        "default": "undetermined"})
+        "default": "undetermined"}, SNAPSHOT_SPACE)
     assert neg.text() == "!visible(x) & held_color(x) != red -> failure\notherwise -> undetermined"
 
 
 def test_rule_list_round_trip_and_predict() -> None:
-    rl = RuleList.from_dict(PICK_PRE)
-    again = RuleList.from_dict(yaml.safe_load(yaml.safe_dump(rl.to_dict())))
+    rl = RuleList.from_dict(PICK_PRE, SNAPSHOT_SPACE)
+    again = RuleList.from_dict(yaml.safe_load(yaml.safe_dump(rl.to_dict())), SNAPSHOT_SPACE)
     assert again == rl and again.text() == rl.text()
     X = featurize([snap((obj(200, 300),)), snap((obj(260, 300),)), snap((obj(200, 600),)),
                    snap((), HELD), snap()])
@@ -168,7 +173,7 @@ def test_malformed_rule_data(mutate, match) -> None:  # type: ignore[no-untyped-
     d = yaml.safe_load(yaml.safe_dump(PICK_PRE))
     mutate(d)
     with pytest.raises(RuleFormatError, match=match) as info:
-        RuleList.from_dict(d)
+        RuleList.from_dict(d, SNAPSHOT_SPACE)
     assert "\n" not in str(info.value)
     assert isinstance(info.value, AffordError)
 
@@ -202,7 +207,7 @@ def test_internal_state_strings_of_hand_made_snapshots() -> None:
 
 def test_learns_table1_from_synthetic_experiences() -> None:
     exps = synthetic_experiences(1500)
-    c = learn_conditions(exps, FAST, np.random.default_rng(0))
+    c = learn_conditions(exps, FAST, np.random.default_rng(0), KIND.skills, KIND.language)
     pick = c.conditions["pick.pre"]
     thresholds = {(t.f, t.op): t.value for r in pick.rule_list.rules for t in r.tests}
     size = [v for (f, _), v in thresholds.items() if FEATURE_NAMES[f] == "size"]
@@ -224,8 +229,8 @@ def test_learns_table1_from_synthetic_experiences() -> None:
 
 def test_same_seed_same_conditions() -> None:
     exps = synthetic_experiences(300, seed=4)
-    a = learn_conditions(exps, FAST, np.random.default_rng(7))
-    b = learn_conditions(exps, FAST, np.random.default_rng(7))
+    a = learn_conditions(exps, FAST, np.random.default_rng(7), KIND.skills, KIND.language)
+    b = learn_conditions(exps, FAST, np.random.default_rng(7), KIND.skills, KIND.language)
     assert a.to_dict() == b.to_dict()
 
 
@@ -233,16 +238,17 @@ def test_same_seed_same_conditions() -> None:
 
 
 def test_conditions_yaml_round_trip(tmp_path: Path) -> None:
-    c = learn_conditions(synthetic_experiences(300, seed=1), FAST, np.random.default_rng(0))
+    c = learn_conditions(synthetic_experiences(300, seed=1), FAST, np.random.default_rng(0),
+                         KIND.skills, KIND.language)
     c.sources = [{"path": "x.mcap", "sha256": "0" * 64, "experiences": 1200, "truncated": False}]
-    p = c.save(tmp_path / "conditions.yaml")
+    p = save_conditions(c, tmp_path / "conditions.yaml")
     text = p.read_text()
     assert "visible(x) -> success" in text and "feature: size" in text
-    back = Conditions.load(p)
+    back = load_conditions(p)
     assert back.to_dict() == c.to_dict()
     snaps = [random_snapshot(np.random.default_rng(i)) for i in range(50)]
     assert back.state_many(snaps) == c.state_many(snaps)
-    assert Conditions.load(tmp_path).to_dict() == c.to_dict()  # a run folder works too
+    assert load_conditions(tmp_path).to_dict() == c.to_dict()  # a run folder works too
 
 
 def _write_bad(tmp_path: Path, edit) -> Path:  # type: ignore[no-untyped-def]
@@ -278,20 +284,20 @@ def test_malformed_conditions_files(  # type: ignore[no-untyped-def]
 ) -> None:
     p = _write_bad(tmp_path, edit)
     with pytest.raises(ConditionsFileError, match=match) as info:
-        Conditions.load(p)
+        load_conditions(p)
     assert "\n" not in str(info.value)
 
 
 def test_unreadable_conditions_files(tmp_path: Path) -> None:
     with pytest.raises(ConditionsFileError, match=r"nope\.yaml: conditions file not found"):
-        Conditions.load(tmp_path / "nope.yaml")
+        load_conditions(tmp_path / "nope.yaml")
     p = tmp_path / "broken.yaml"
     p.write_text("conditions: [unclosed\n")
     with pytest.raises(ConditionsFileError, match=r"broken\.yaml: not valid YAML at line"):
-        Conditions.load(p)
+        load_conditions(p)
     p.write_text("- just\n- a list\n")
     with pytest.raises(ConditionsFileError, match=r"broken\.yaml: expected a mapping"):
-        Conditions.load(p)
+        load_conditions(p)
 
 
 def test_run_learn_conditions_end_to_end(tmp_path: Path) -> None:
@@ -302,7 +308,7 @@ def test_run_learn_conditions_end_to_end(tmp_path: Path) -> None:
         for e in synthetic_experiences(150, seed=2):
             w.experience(e)
     out = run_learn_conditions(FAST, [run], run / "conditions.yaml", seed=3, convergence=True)
-    c = Conditions.load(out)
+    c = load_conditions(out)
     assert c.seed == 3
     src = c.sources[0]
     assert src["experiences"] == 600 and len(src["sha256"]) == 64

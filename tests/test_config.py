@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from afford.config import WorldConfig, load_world
+from afford.worlds.foraging.config import WorldConfig, load_world
 from afford.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,7 +51,7 @@ def test_every_key_commented() -> None:
         ("camera:\n  fvo: 1.0\n", r"w\.yaml: unknown key 'camera\.fvo'"),
         ("gripper:\n  max_size: big\n", r"w\.yaml: key 'gripper\.max_size': input should be a valid number.*'big'"),
         ("gripper:\n  reach: -5\n", r"w\.yaml: key 'gripper\.reach': input should be greater than 0, got -5"),
-        ("episode:\n  start_holding_prob: 1.5\n", r"key 'episode\.start_holding_prob': input should be less than or equal to 1"),
+        ("episode:\n  start_holding_prob: 0.5\n", r"key 'episode': episode rules are the task's"),
         ("objects:\n  colors: [red, mauve]\n", r"key 'objects': value error, colors: expected one of .*got 'mauve'"),
         ("objects:\n  size_min: 300\n  size_max: 200\n", r"size_max must be >= size_min"),
         ("physics:\n  dt: 0.05\n  control_rate: 40\n", r"at least one physics step per control tick"),

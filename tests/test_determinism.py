@@ -9,6 +9,8 @@ interpreters with different hash seeds and compares their outputs byte for byte.
 
 from __future__ import annotations
 
+from afford.worlds.foraging import KIND  # noqa: E402
+
 import json
 import os
 import subprocess
@@ -21,18 +23,22 @@ from pathlib import Path
 import numpy as np
 from afford.conditions.ga import GAConfig
 from afford.conditions.learn import ConditionsConfig, learn_conditions
-from afford.config import load_world
+from afford.worlds.foraging.config import load_world
 from afford.logs import read_log
-from afford.policy.learner import load_task, run_train_policy
+from afford.learn_conditions import save_conditions
+from afford.tasks import load_task
+from afford.train_policy import run_train_policy
 from afford.simulate import run_simulate
+from afford.worlds.foraging import KIND
 
 root, out = Path(sys.argv[1]), Path(sys.argv[2])
 world = load_world(root / "configs" / "world" / "foraging.yaml")
-run_simulate(world, out / "sim", experiences=300, seed=5, progress=False)
+run_simulate(world, load_task(root / "configs" / "tasks" / "explore.yaml"), out / "sim",
+             experiences=300, seed=5, progress=False)
 conds = learn_conditions(read_log(out / "sim").experiences,
                          ConditionsConfig(ga=GAConfig(population=20, generations=20, patience=6)),
-                         np.random.default_rng(0))
-path = conds.save(out / "conditions.yaml")
+                         np.random.default_rng(0), KIND.skills, KIND.language)
+path = save_conditions(conds, out / "conditions.yaml")
 task = load_task(root / "configs" / "tasks" / "forage.yaml")
 task.evaluation.episodes = 3
 task.evaluation.every = 20

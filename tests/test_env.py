@@ -32,7 +32,7 @@ def test_seeded_resets_reproduce() -> None:
 
 def test_terminated_when_holding() -> None:
     env = gym.make("afford/Foraging-v0").unwrapped
-    from afford.world.expert import expert_action
+    from afford.worlds.foraging.expert import expert_action
 
     obs, info = env.reset(seed=1)
     for _ in range(20):

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
-from afford.conditions.features import FEATURE_NAMES, SNAPSHOT_SPACE, featurize, featurize_one
+from afford.worlds.foraging.language import FEATURE_NAMES, SNAPSHOT_SPACE, featurize, featurize_one
 from afford.conditions.rules import Rule, RuleList, make_test
-from afford.types import COLORS, SHAPES, HeldObject, Pose, SeenObject, Snapshot
+from afford.worlds.foraging.types import COLORS, SHAPES, HeldObject, Pose, SeenObject, Snapshot
 
 
 def snap(visible: tuple[SeenObject, ...] = (), held: HeldObject | None = None,
@@ -80,7 +80,7 @@ def test_tests_on_nan_are_false() -> None:
     ]:
         assert t.mask(X).tolist() == expected, t
     rl = RuleList((Rule((make_test(SNAPSHOT_SPACE, col("size"), "<=", 250.0),), "success"),),
-                  "failure")
+                  "failure", SNAPSHOT_SPACE)
     assert rl.predict(X).tolist() == ["failure", "success", "success"]
 
 

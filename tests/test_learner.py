@@ -1,11 +1,13 @@
-"""Online task learning (afford.policy.learner): splits, relabelling, determinism, errors, CLI.
+"""Online task learning (agent, splitter, train-policy): splits, relabelling, determinism, errors, CLI.
 
-The split tests build a :class:`Learner` over a hand-made :class:`Conditions` whose base states
+The split tests build an :class:`Agent` and its :class:`Splitter` over a hand-made :class:`Conditions` whose base states
 are fixed by three simple conditions (visible, distance <= 100, holding), and feed synthetic
 experiences whose value or reward depends on a property the base states do not see.
 """
 
 from __future__ import annotations
+
+from conftest import EXPLORE  # noqa: E402
 
 import csv
 import json
@@ -18,10 +20,10 @@ import yaml
 from typer.testing import CliRunner
 
 from afford.cli import app
-from afford.conditions.features import SNAPSHOT_SPACE
+from afford.worlds.foraging.language import SNAPSHOT_SPACE
 from afford.conditions.ga import GAConfig
 from afford.conditions.learn import (
-    CONDITION_NAMES,
+    condition_names,
     Condition,
     Conditions,
     ConditionsConfig,
@@ -29,16 +31,42 @@ from afford.conditions.learn import (
     learn_conditions,
 )
 from afford.conditions.rules import Rule, RuleList, make_test
-from afford.config import WorldConfig
+from afford.worlds.foraging.config import WorldConfig
 from afford.errors import AffordError, ConfigError
+from afford.learn_conditions import save_conditions
 from afford.logs import read_log
-from afford.policy.learner import Learner, TrainConfig, load_task, run_train_policy
+from afford.policy.agent import Agent
+from afford.policy.splitter import Splitter
+from afford.tasks import TrainConfig, load_task
+from afford.train_policy import run_train_policy
 from afford.policy.states import AcquiredRepresentation
-from afford.types import COLORS, Experience, HeldObject, Pose, SeenObject, Snapshot
+from afford.types import Experience
+from afford.worlds.foraging import KIND
+from afford.worlds.foraging.types import COLORS, HeldObject, Pose, SeenObject, Snapshot
 
 ROOT = Path(__file__).resolve().parent.parent
 FORAGE_TASK = ROOT / "configs" / "tasks" / "forage.yaml"
 runner = CliRunner()
+
+CONDITION_NAMES = condition_names(KIND.skills)
+
+
+class Learner(Agent):
+    """An agent with its splitter attached, as train-policy builds them (test convenience)."""
+
+    def __init__(self, rep: object, task: TrainConfig, rng: np.random.Generator) -> None:
+        super().__init__(rep, task, rng, KIND.skills)  # type: ignore[arg-type]
+        self.splitter = Splitter(self) if self.acquired else None
+
+    @property
+    def splits(self) -> list:
+        return self.splitter.splits if self.splitter is not None else []
+
+    def search_split(self, n: int) -> object:
+        return self.splitter.search_split(n) if self.splitter is not None else None
+
+    def refine_splits(self) -> bool:
+        return self.splitter.refine_splits() if self.splitter is not None else False
 
 
 # ---------------------------------------------------------------------------------------------
@@ -46,7 +74,7 @@ runner = CliRunner()
 # ---------------------------------------------------------------------------------------------
 def _rule(feature: str, op: str, value: float) -> RuleList:
     test = make_test(SNAPSHOT_SPACE, SNAPSHOT_SPACE.index(feature), op, value)
-    return RuleList((Rule((test,), "success"),), "failure")
+    return RuleList((Rule((test,), "success"),), "failure", SNAPSHOT_SPACE)
 
 
 def hand_conditions() -> Conditions:
@@ -55,12 +83,13 @@ def hand_conditions() -> Conditions:
     Base states: FAR (visible, far), NEAR (visible, distance <= 100), NONE (nothing visible),
     HOLD (holding, nothing visible).
     """
-    rls = {n: RuleList((), "success") for n in CONDITION_NAMES}
+    rls = {n: RuleList((), "success", SNAPSHOT_SPACE) for n in CONDITION_NAMES}
     rls["find.pre"] = _rule("visible", "==", 1.0)
     rls["pick.pre"] = _rule("distance", "<=", 100.0)
     rls["drop.pre"] = _rule("holding", "==", 1.0)
     sc = Scores(0, None, 0.0, 0.0)
-    return Conditions({n: Condition(n, rl, sc, sc) for n, rl in rls.items()})
+    return Conditions({n: Condition(n, rl, sc, sc) for n, rl in rls.items()}, KIND.skills,
+                      KIND.language)
 
 
 def snap(size: float | None = None, dist: float = 1000.0, color: str = "red",
@@ -214,11 +243,11 @@ def conditions_file(tmp_path_factory: pytest.TempPathFactory, foraging: WorldCon
     from afford.simulate import run_simulate
 
     d = tmp_path_factory.mktemp("cond")
-    run_simulate(foraging, d / "sim", experiences=400, seed=5, progress=False)
+    run_simulate(foraging, EXPLORE, d / "sim", experiences=400, seed=5, progress=False)
     exps = read_log(d / "sim").experiences
     cfg = ConditionsConfig(ga=GAConfig(population=30, generations=40, patience=10))
-    conds = learn_conditions(exps, cfg, np.random.default_rng(0))
-    return conds.save(d / "conditions.yaml")
+    conds = learn_conditions(exps, cfg, np.random.default_rng(0), KIND.skills, KIND.language)
+    return save_conditions(conds, d / "conditions.yaml")
 
 
 @pytest.fixture(scope="module")
@@ -346,26 +375,26 @@ def _task_with_rule(tmp_path: Path, rule: dict) -> Path:
 def test_task_unknown_rule_key(tmp_path: Path) -> None:
     p = _task_with_rule(tmp_path, {"event": "picked", "reward": 1.0, "colour": "red"})
     with pytest.raises(ConfigError, match="colour") as ei:
-        load_task(p)
+        load_task(p, KIND)
     assert "\n" not in str(ei.value) and "task.yaml" in str(ei.value)
 
 
 def test_task_unknown_event(tmp_path: Path) -> None:
     p = _task_with_rule(tmp_path, {"event": "grasped", "reward": 1.0})
     with pytest.raises(ConfigError, match="event") as ei:
-        load_task(p)
+        load_task(p, KIND)
     assert "\n" not in str(ei.value)
 
 
 def test_task_unknown_colour_and_learning_key(tmp_path: Path) -> None:
     p = _task_with_rule(tmp_path, {"event": "picked", "reward": 1.0, "color": "pink"})
     with pytest.raises(ConfigError, match="color"):
-        load_task(p)
+        load_task(p, KIND)
     data = yaml.safe_load(FORAGE_TASK.read_text())
     data["learning"]["split"]["epsilonn"] = 0.1
     p.write_text(yaml.safe_dump(data, sort_keys=False))
     with pytest.raises(ConfigError, match="epsilonn"):
-        load_task(p)
+        load_task(p, KIND)
 
 
 def test_forage_task_file_loads() -> None:
@@ -456,13 +485,14 @@ def test_exploration_bonus_retries_a_penalised_action(foraging: WorldConfig, kin
     """In state s, find (reward 0) was tried many times and pick (reward -1) three times.
     The count bonus never brings pick back; the UCB bonus does once N(s) is large enough,
     because its bonus grows with ln N(s) while find's shrinks with n(s, find)."""
-    from afford.policy.states import parse_representation
+    from afford.policy.states import build_representation
+    from afford.worlds.foraging import KIND
 
     task = load_task(ROOT / "configs" / "tasks" / "forage-red.yaml").model_copy(deep=True)
     task.learning.epsilon = 0.0
     task.learning.bonus_kind = kind  # type: ignore[assignment]
     task.learning.bonus = 0.6
-    rep = parse_representation("expert", foraging)
+    rep = build_representation("expert", KIND, foraging)
     choices = {}
     for n_find in (50, 100):
         learner = Learner(rep, task, np.random.default_rng(0))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from conftest import EXPLORE  # noqa: E402
+
 import json
 import os
 import signal
@@ -12,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from afford.config import WorldConfig
+from afford.worlds.foraging.config import WorldConfig
 from afford.errors import LogError
 from afford.logs import SCHEMAS, TOPIC_EXPERIENCE, read_log
 from afford.simulate import run_simulate
@@ -52,13 +54,13 @@ def test_schemas_are_json_schema(small_log: Path) -> None:
 
 def test_same_seed_same_experiences(tmp_path: Path, foraging: WorldConfig) -> None:
     a, b = tmp_path / "a", tmp_path / "b"
-    run_simulate(foraging, a, experiences=60, seed=11, progress=False)
-    run_simulate(foraging, b, experiences=60, seed=11, progress=False)
+    run_simulate(foraging, EXPLORE, a, experiences=60, seed=11, progress=False)
+    run_simulate(foraging, EXPLORE, b, experiences=60, seed=11, progress=False)
     ea = [e.to_dict() for e in read_log(a).experiences]
     eb = [e.to_dict() for e in read_log(b).experiences]
     assert ea == eb
     c = tmp_path / "c"
-    run_simulate(foraging, c, experiences=60, seed=12, progress=False)
+    run_simulate(foraging, EXPLORE, c, experiences=60, seed=12, progress=False)
     assert [e.to_dict() for e in read_log(c).experiences] != ea
 
 
@@ -105,17 +107,19 @@ def test_truncated_file_is_salvaged(tmp_path: Path, small_log: Path) -> None:
 KILL_SCRIPT = """
 import sys, time
 from pathlib import Path
-from afford.config import load_world
+from afford.worlds.foraging.config import load_world
 from afford.simulate import run_simulate
+from afford.tasks import load_task
 cfg = load_world(sys.argv[1])
-run_simulate(cfg, Path(sys.argv[2]), experiences=10**7, seed=5, progress=False)
+run_simulate(cfg, load_task(sys.argv[3]), Path(sys.argv[2]), experiences=10**7, seed=5, progress=False)
 """
 
 
 def _run_and_kill(tmp_path: Path, sig: int) -> Path:
     out = tmp_path / f"killed{sig}"
     cfg = Path(__file__).resolve().parent.parent / "configs" / "world" / "foraging.yaml"
-    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(cfg), str(out)])
+    task = cfg.parent.parent / "tasks" / "explore.yaml"
+    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(cfg), str(out), str(task)])
     log = out / "experiences.mcap"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:  # wait until at least two chunks are on disk

@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from afford.policy.model import Model
-from afford.types import ACTIONS
+from afford.worlds.foraging.types import SKILLS as ACTIONS
 
 STATES = ["a", "b", "c", "d"]
 experience = st.tuples(
@@ -21,7 +21,7 @@ experience = st.tuples(
 
 @given(st.lists(experience, max_size=60))
 def test_estimates_match_brute_force(exps: list[tuple[str, str, float, str, bool]]) -> None:
-    m = Model()
+    m = Model(ACTIONS)
     for e in exps:
         m.add(*e)
     assert len(m) == len(exps)
@@ -52,7 +52,7 @@ def test_estimates_match_brute_force(exps: list[tuple[str, str, float, str, bool
 
 
 def test_terminal_destination_counts_for_f_and_states_but_not_future() -> None:
-    m = Model()
+    m = Model(ACTIONS)
     m.add("s", "pick", 1.0, "h", True)
     m.add("s", "pick", 0.0, "s", False)
     assert m.F("s", "pick") == {"h": 0.5, "s": 0.5}
@@ -64,7 +64,7 @@ def test_terminal_destination_counts_for_f_and_states_but_not_future() -> None:
 
 
 def test_clear_and_version() -> None:
-    m = Model()
+    m = Model(ACTIONS)
     v0 = m.version
     m.add("x", "find", 0.0, "y", False)
     assert m.version > v0
@@ -74,7 +74,7 @@ def test_clear_and_version() -> None:
 
 
 def test_rejects_bad_input() -> None:
-    m = Model()
+    m = Model(ACTIONS)
     with pytest.raises(ValueError, match="expected an action in .* got 'jump'"):
         m.add("x", "jump", 0.0, "y", False)
     with pytest.raises(ValueError, match="finite reward"):

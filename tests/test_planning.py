@@ -9,14 +9,14 @@ import pytest
 
 from afford.policy.model import Model
 from afford.policy.planning import greedy, optimistic_q, policy, value_iteration, values
-from afford.types import ACTIONS
+from afford.worlds.foraging.types import SKILLS as ACTIONS
 
 FIND, GOTO, PICK, DROP = range(4)
 
 
 def test_two_state_chain() -> None:
     g = 0.9
-    m = Model()
+    m = Model(ACTIONS)
     m.add("A", "find", 0.0, "B", False)
     m.add("B", "find", 1.0, "A", False)
     q = value_iteration(m, g)
@@ -24,22 +24,22 @@ def test_two_state_chain() -> None:
     assert q["B"][FIND] == pytest.approx(vb, abs=1e-8)
     assert q["A"][FIND] == pytest.approx(g * vb, abs=1e-8)
     assert list(q["A"][1:]) == [0.0, 0.0, 0.0]  # untried -> unknown_q = 0
-    assert greedy(q, "A") == "find"
+    assert greedy(q, "A", ACTIONS) == "find"
 
 
 def test_terminal_reward_has_no_future_even_when_optimistic() -> None:
-    m = Model()
+    m = Model(ACTIONS)
     m.add("s", "pick", 1.0, "h", True)
     q = value_iteration(m, 0.9, unknown_q=5.0)
     assert q["s"][PICK] == pytest.approx(1.0)
     assert q["s"][FIND] == 5.0 and q["s"][GOTO] == 5.0 and q["s"][DROP] == 5.0
     assert list(q["h"]) == [5.0] * 4  # never a source: every action untried
-    assert greedy(q, "s") == "find"  # optimistic tie among untried -> first action
+    assert greedy(q, "s", ACTIONS) == "find"  # optimistic tie among untried -> first action
 
 
 def test_stochastic_transition() -> None:
     g = 0.8
-    m = Model()
+    m = Model(ACTIONS)
     m.add("s", "goto", 0.0, "g", False)
     m.add("s", "goto", 0.0, "g", False)
     m.add("s", "goto", 0.0, "s", False)
@@ -48,12 +48,12 @@ def test_stochastic_transition() -> None:
     vs = g * (2 / 3) / (1 - g / 3)  # V(s) = g (2/3 V(g) + 1/3 V(s)), V(g) = 1
     assert q["g"][PICK] == pytest.approx(1.0)
     assert q["s"][GOTO] == pytest.approx(vs, abs=1e-8)
-    assert greedy(q, "s") == "goto" and greedy(q, "g") == "pick"
+    assert greedy(q, "s", ACTIONS) == "goto" and greedy(q, "g", ACTIONS) == "pick"
 
 
 def test_partly_terminal_pair() -> None:
     g = 0.5
-    m = Model()
+    m = Model(ACTIONS)
     m.add("s", "pick", 1.0, "h", True)
     m.add("s", "pick", 0.0, "s", False)
     q = value_iteration(m, g)
@@ -62,7 +62,7 @@ def test_partly_terminal_pair() -> None:
 
 
 def test_gamma_zero_is_immediate_reward() -> None:
-    m = Model()
+    m = Model(ACTIONS)
     m.add("a", "find", 2.0, "b", False)
     m.add("b", "goto", 7.0, "a", False)
     q = value_iteration(m, 0.0)
@@ -134,7 +134,7 @@ def test_bellman_residual_large_model_and_warm_start() -> None:
 
 
 def test_q_rows_are_read_only_and_in_action_order() -> None:
-    m = Model()
+    m = Model(ACTIONS)
     m.add("a", "drop", 1.0, "a", True)
     q = value_iteration(m, 0.9)
     assert q["a"].shape == (4,) and q["a"][DROP] == 1.0
@@ -144,9 +144,9 @@ def test_q_rows_are_read_only_and_in_action_order() -> None:
 
 def test_greedy_ties_and_unknown_states() -> None:
     q = {"s": np.array([0.0, 1.0, 1.0 + 1e-15, 0.5]), "t": np.array([0.0, 0.0, 0.0, 0.2])}
-    assert greedy(q, "s") == "goto"  # rounding-noise tie -> earlier action
-    assert greedy(q, "t") == "drop"
-    assert greedy(q, "never-seen") == "find"
+    assert greedy(q, "s", ACTIONS) == "goto"  # rounding-noise tie -> earlier action
+    assert greedy(q, "t", ACTIONS) == "drop"
+    assert greedy(q, "never-seen", ACTIONS) == "find"
     assert values(q) == pytest.approx({"s": 1.0, "t": 0.2})
     with pytest.raises(ValueError, match="expected a Q row with 2 entries"):
         greedy(q, "s", actions=("a", "b"))
@@ -155,8 +155,8 @@ def test_greedy_ties_and_unknown_states() -> None:
 @pytest.mark.parametrize("gamma", [1.0, -0.1, 1.5, float("nan")])
 def test_rejects_bad_gamma(gamma: float) -> None:
     with pytest.raises(ValueError, match="expected 0 <= gamma < 1"):
-        value_iteration(Model(), gamma)
+        value_iteration(Model(ACTIONS), gamma)
 
 
 def test_empty_model() -> None:
-    assert value_iteration(Model(), 0.9) == {}
+    assert value_iteration(Model(ACTIONS), 0.9) == {}

@@ -4,17 +4,21 @@ from __future__ import annotations
 
 import pytest
 
-from afford.config import GripperConfig, WorldConfig
+from afford.worlds.foraging.config import GripperConfig, WorldConfig
 from afford.errors import AffordError
-from afford.policy.states import (
+from afford.policy.states import Representation, build_representation, parse_spec
+from afford.worlds.foraging import KIND
+from afford.worlds.foraging.representations import (
     EXPERT_STATES,
     DiscretizedRepresentation,
     ExpertRepresentation,
-    Representation,
-    parse_representation,
-    parse_spec,
 )
-from afford.types import HeldObject, Pose, SeenObject, Snapshot
+
+
+def parse_representation(spec: str, world: WorldConfig,
+                         acquired: Representation | None = None) -> Representation:
+    return build_representation(spec, KIND, world, acquired=acquired)
+from afford.worlds.foraging.types import HeldObject, Pose, SeenObject, Snapshot
 
 
 def obj(
@@ -105,7 +109,7 @@ def test_parse_representation() -> None:
     assert isinstance(parse_representation("expert", WORLD), ExpertRepresentation)
     rep = parse_representation("discretized:50", WORLD)
     assert isinstance(rep, DiscretizedRepresentation) and rep.bin_mm == 50
-    assert parse_spec("discretized:0.5") == ("discretized", 0.5)
+    assert parse_spec("discretized:0.5", ("acquired", "discretized")) == ("discretized", "0.5")
     acq = _Acquired()
     assert parse_representation("acquired", WORLD, acquired=acq) is acq
     with pytest.raises(AffordError, match="'acquired'"):
@@ -134,3 +138,4 @@ def test_parse_rejects_bad_specs(spec: str) -> None:
     msg = str(info.value)
     assert "\n" not in msg
     assert "expected 'acquired', 'expert' or 'discretized:N'" in msg and repr(spec) in msg
+    assert msg.startswith("representation: ")

@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from afford.config import WorldConfig
-from afford.world import World, run_action
-from afford.world.expert import expert_action
-from afford.world.objects import WorldObject
+from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.arena import World
+from afford.worlds.foraging.skills import run_action
+from afford.worlds.foraging.expert import expert_action
+from afford.worlds.foraging.objects import WorldObject
 
 
 def _random_rollout(cfg: WorldConfig, seed: int, n: int):
@@ -177,7 +178,7 @@ def test_expert_works_in_every_configured_world(foraging: WorldConfig, sparse: W
 def test_snapshot_is_json_serialisable(foraging: WorldConfig) -> None:
     import json
 
-    from afford.types import Snapshot
+    from afford.worlds.foraging.types import Snapshot
 
     world = World(foraging)
     s = world.reset(np.random.default_rng(1), start_holding=True)

@@ -35,19 +35,22 @@ class Representation(ABC):
         return [self.label(s) for s in snapshots]
 
 
-def parse_spec(spec: object, choices: Sequence[str] = ("acquired",)) -> tuple[str, str | None]:
+def parse_spec(spec: object, choices: Sequence[str] = ("acquired",),
+               syntax: Sequence[str] | None = None) -> tuple[str, str | None]:
     """Split a representation spec ``kind[:argument]`` and check that the kind is a choice."""
     if not isinstance(spec, str) or not spec.strip():
-        raise _bad_spec(spec, choices)
+        raise bad_spec(spec, syntax or choices)
     kind, sep, arg = spec.strip().partition(":")
     if kind not in choices or (sep and not arg):
-        raise _bad_spec(spec, choices)
+        raise bad_spec(spec, syntax or choices)
     return kind, (arg if sep else None)
 
 
-def _bad_spec(spec: object, choices: Sequence[str]) -> AffordError:
-    return AffordError(f"representation: expected one of {', '.join(choices)} "
-                       f"(kind[:argument], e.g. discretized:10), got {spec!r}")
+def bad_spec(spec: object, syntax: Sequence[str]) -> AffordError:
+    """The one-line error for a representation spec, listing the accepted forms."""
+    forms = [f"'{s}'" for s in syntax]
+    listed = forms[0] if len(forms) == 1 else ", ".join(forms[:-1]) + " or " + forms[-1]
+    return AffordError(f"representation: expected {listed}, got {spec!r}")
 
 
 def representation_choices(world_kind: Any) -> tuple[str, ...]:
@@ -55,18 +58,32 @@ def representation_choices(world_kind: Any) -> tuple[str, ...]:
     return ("acquired", *world_kind.representations)
 
 
+def representation_syntax(world_kind: Any) -> tuple[str, ...]:
+    """How each representation kind is written (a factory's ``syntax`` attribute, else its name)."""
+    return ("acquired", *(getattr(f, "syntax", k) for k, f in world_kind.representations.items()))
+
+
+def check_spec(spec: str, world_kind: Any) -> tuple[str, str | None]:
+    """Validate a spec for a world without building it: (kind, argument)."""
+    return parse_spec(spec, representation_choices(world_kind), representation_syntax(world_kind))
+
+
 def build_representation(spec: str, world_kind: Any, world_cfg: Any,
                          acquired: Representation | None = None) -> Representation:
     """Build the representation named by ``spec`` for a world.
 
     ``acquired`` is the learned representation (it needs learned conditions, made by the
-    caller); ``'acquired'`` returns it and is an error when it is not given.
+    caller); ``'acquired'`` returns it and is an error when it is not given. A world's factory
+    raises ``ValueError`` for a bad argument.
     """
-    kind, arg = parse_spec(spec, representation_choices(world_kind))
+    kind, arg = check_spec(spec, world_kind)
     if kind != "acquired":
-        return world_kind.representations[kind](arg, world_cfg)
+        try:
+            return world_kind.representations[kind](arg, world_cfg)
+        except ValueError:
+            raise bad_spec(spec, representation_syntax(world_kind)) from None
     if arg is not None:
-        raise AffordError(f"representation 'acquired': takes no argument, got {spec!r}")
+        raise bad_spec(spec, representation_syntax(world_kind))
     if acquired is None:
         raise AffordError(
             "representation 'acquired': expected learned outcome conditions to build it from, "

@@ -71,6 +71,10 @@ def validate_world_config(data: Any, source: str) -> Any:
         kind = get_kind(name)
     except ConfigError as e:
         raise ConfigError(f"{source}: key 'kind': {e}") from None
+    if "episode" in data:
+        raise ConfigError(f"{source}: key 'episode': episode rules are the task's now "
+                          f"(max_actions, start_holding in a task file such as "
+                          f"configs/tasks/explore.yaml); remove the key")
     return validate(kind.config, data, source)
 
 

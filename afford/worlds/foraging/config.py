@@ -11,7 +11,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from afford.config import StrictModel, load_config
+from afford.config import StrictModel
 from afford.worlds.foraging.types import COLORS, SHAPES
 
 
@@ -106,4 +106,11 @@ class WorldConfig(StrictModel):
 
 
 def load_world(path: Path | str) -> WorldConfig:
-    return load_config(WorldConfig, path)
+    """Load a foraging world config (through the registry, so its checks apply)."""
+    from afford.errors import ConfigError
+    from afford.worlds import load_world_config
+
+    cfg = load_world_config(path)
+    if not isinstance(cfg, WorldConfig):
+        raise ConfigError(f"{path}: expected a foraging world config, got kind {cfg.kind!r}")
+    return cfg

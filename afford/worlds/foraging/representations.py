@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 
-from afford.errors import AffordError
 from afford.policy.states import Representation
 from afford.worlds.foraging.config import WorldConfig
 from afford.worlds.foraging.types import Snapshot
@@ -89,20 +88,23 @@ class DiscretizedRepresentation(Representation):
 
 
 def expert(arg: str | None, world: WorldConfig) -> Representation:
+    """``expert``: the five states of Figure 2(a)."""
     if arg is not None:
-        raise AffordError(f"representation 'expert': takes no argument, got 'expert:{arg}'")
+        raise ValueError(f"expert takes no argument, got {arg!r}")
     return ExpertRepresentation(world)
 
 
 def discretized(arg: str | None, world: WorldConfig) -> Representation:
+    """``discretized:N``: sizes and distances binned to N mm."""
     try:
         n = float(arg) if arg is not None else float("nan")
     except ValueError:
         n = float("nan")
     if not (n > 0 and math.isfinite(n)):
-        raise AffordError(f"representation: expected 'discretized:N' with N > 0 (mm), "
-                          f"got 'discretized:{arg or ''}'")
+        raise ValueError(f"expected N > 0 (mm), got {arg!r}")
     return DiscretizedRepresentation(n)
 
 
+expert.syntax = "expert"  # type: ignore[attr-defined]
+discretized.syntax = "discretized:N"  # type: ignore[attr-defined]
 REPRESENTATIONS = {"expert": expert, "discretized": discretized}
