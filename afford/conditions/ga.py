@@ -35,6 +35,9 @@ Search
 
 All randomness comes from the ``numpy.random.Generator`` passed in: the same seed gives the same
 rules.
+
+Size: this module is over 400 lines on purpose. It is one algorithm read top to bottom (problem,
+operators, refinement, the loop, the estimator); the rule-learner issue replaces it as a whole.
 """
 
 from __future__ import annotations

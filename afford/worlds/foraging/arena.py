@@ -7,9 +7,12 @@ Description
     block it. The camera sees an object when its centre lies inside the view cone and range and
     the line of sight from the robot centre is not blocked by another object.
 Observations
-    :meth:`World.snapshot` returns a :class:`afford.types.Snapshot`: odometry, sonar ring,
-    gripper state and the camera's visible objects sorted by distance (from the gripper point,
-    at the robot's front, to the object's nearest surface).
+    :meth:`World.snapshot` returns a :class:`afford.worlds.foraging.types.Snapshot`: odometry,
+    sonar ring, gripper state and the camera's visible objects sorted by distance (from the
+    gripper point, at the robot's front, to the object's nearest surface).
+
+Size: one physics class a little over 400 lines (construction, motion, camera, sonar, gripper);
+splitting it would scatter the shared pymunk state.
 """
 
 from __future__ import annotations

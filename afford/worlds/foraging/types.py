@@ -48,7 +48,7 @@ class HeldObject:
 
 @dataclass(frozen=True)
 class Snapshot:
-    """The complete sensory reading at one instant (DESIGN.md, "The world").
+    """The complete sensory reading at one instant (docs/foraging.md).
 
     ``visible`` is sorted by distance, so ``visible[0]`` is "the closest visible object" x of
     the feature language.
