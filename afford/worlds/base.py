@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 
     from afford.conditions.features import FeatureLanguage
     from afford.policy.states import Representation
+    from afford.worlds.drawing import Drawing
 
 
 @runtime_checkable
@@ -149,7 +150,7 @@ class WorldKind:
     expert: ExpertPolicy | None = None
     representations: Mapping[str, RepresentationFactory] = field(default_factory=dict)
     observation: Observation | None = None
-    drawing: Any = None  # an afford.worlds.drawing.Drawing, for replay
+    drawing: Drawing | None = None  # for replay
     description: str = ""
 
     def check_skills(self, skills: Sequence[str]) -> None:
