@@ -11,14 +11,18 @@ world, the exploration run, the tasks, the representations and the seeds. The sw
    conditions — the same conditions for every task: no relearning) and ``sparse-conditions``
    (``afford learn-conditions --convergence`` on the sparse log, Figure 1).
 
-Jobs run through a :class:`Backend` (``map(fn, jobs)`` yielding results as they finish):
-:class:`LocalProcessBackend` (worker processes, ``forkserver``/``spawn`` context) or
-:class:`SerialBackend` (in process). A cluster engine only has to implement the same ``map``.
+Jobs run through a :class:`~afford.backends.Backend` chosen by name (``local``: worker
+processes; ``serial``: in process; see :mod:`afford.backends`).
 
-A job is finished when its outputs exist and its ``done.json`` marker, written atomically after
-everything else, records the same job parameters; a re-run with the same folder skips finished
-jobs and starts unfinished ones from scratch. Afterwards :mod:`afford.figures` writes the
-figures (PNG + the CSV behind each) and ``summary.md`` / ``summary.csv``.
+A re-run with the same folder skips finished jobs (:func:`afford.jobs.is_done`) and starts
+unfinished ones from scratch. Once every job has finished, the experiment writes the results
+index (``results.json`` / ``results.csv``, see :mod:`afford.report`) and then
+:func:`afford.report.run_report` makes the figures (PNG + the CSV behind each) and
+``summary.md`` / ``summary.csv`` from the folder alone (``afford report DIR`` does the same).
+
+(Over 400 lines: the config models, the planning, :func:`run_job` / ``_run`` and the sweep
+loop share the job parameters' layout, so they stay together; the backends, job markers,
+report, tables and figures are in their own modules.)
 
 Folder layout::
 
@@ -27,6 +31,7 @@ Folder layout::
     DIR/jobs/conditions/                    conditions.yaml learned from it
     DIR/jobs/sparse/, DIR/jobs/sparse-conditions/   Figure 1 (convergence.csv/png)
     DIR/jobs/train/<task>/<rep>/seed-<k>/   train-policy run folders
+    DIR/results.json, DIR/results.csv       results index: every job folder (relative), final numbers
     DIR/figures/*.png, *.csv                Figures 1, 3, 4 and the acquired state graph
     DIR/summary.md, DIR/summary.csv
 """
@@ -34,30 +39,31 @@ Folder layout::
 from __future__ import annotations
 
 import io
-import multiprocessing
-import os
-import re
 import shutil
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Protocol, TypeVar
+from typing import Any, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, field_validator
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from afford.backends import Backend, LocalProcessBackend, SerialBackend, make_backend
 from afford.config import CONFIG_DIR, StrictModel, dump_config, load_yaml, validate
 from afford.errors import AffordError, ConfigError
-from afford.io import write_json, write_yaml
-
-J = TypeVar("J")
-R = TypeVar("R")
-
-DONE = "done.json"
+from afford.io import write_yaml
+from afford.jobs import DONE, Job, JobResult, is_done, mark_done, portable_params
+from afford.report import (
+    RESULTS_CSV,
+    RESULTS_JSON,
+    JobEntry,
+    TrainRun,
+    run_report,
+    write_results_index,
+)
+from afford.summary import ExpectedSplit
 
 
 # ---------------------------------------------------------------------------------------------
@@ -90,39 +96,6 @@ class FullConfig(StrictModel):
     figure1_experiences: int | None = Field(None, ge=1)
 
 
-class ExpectedSplit(StrictModel):
-    """The task-specific split a task is built to need; the summary counts the seeds whose
-    acquired run made one that matches every given field (unset fields match anything)."""
-
-    action: Literal["find", "goto", "pick", "drop"] | None = Field(
-        None, description="action whose experiences E_{a,s} the split bipartitions")
-    kind: Literal["value", "reinforcement"] | None = Field(
-        None, description="value (eq. 13) or reinforcement (eq. 14) interval bipartition")
-    feature: str | None = Field(None, description="feature the split rule must test")
-
-    @field_validator("feature")
-    @classmethod
-    def _feature(cls, v: str | None) -> str | None:
-        from afford.conditions.features import SNAPSHOT_SPACE
-
-        if v is not None and v not in SNAPSHOT_SPACE.names:
-            raise ValueError(f"expected a feature name, one of {list(SNAPSHOT_SPACE.names)}")
-        return v
-
-    def matches(self, split: dict[str, Any]) -> bool:
-        """Whether one split record of ``state_space.json`` is this split."""
-        return ((self.action is None or split.get("action") == self.action)
-                and (self.kind is None or split.get("kind") == self.kind)
-                and (self.feature is None
-                     or re.search(rf"\b{re.escape(self.feature)}\b", split.get("rule", ""))
-                     is not None))
-
-    def describe(self) -> str:
-        parts = [f"by {self.action}" if self.action else "by any action",
-                 f"({self.kind})" if self.kind else "", f"on {self.feature}" if self.feature else ""]
-        return " ".join(p for p in parts if p)
-
-
 class ExperimentConfig(StrictModel):
     """One comparison: world, exploration, tasks x representations x seeds, and figure sizes."""
 
@@ -147,26 +120,13 @@ class ExperimentConfig(StrictModel):
     @field_validator("representations")
     @classmethod
     def _reps(cls, v: list[str]) -> list[str]:
-        from afford.policy.states import parse_spec
-
-        out = []
-        for s in v:
-            try:
-                parse_spec(s)
-            except AffordError as e:
-                raise ValueError(str(e)) from None
-            out.append(s.strip())
+        # the world decides which specs exist: check_referenced checks them against it
+        out = [s.strip() for s in v]
+        if not all(out):
+            raise ValueError(f"expected representation specs (kind[:argument]), got {v}")
         if len(set(out)) != len(out):
             raise ValueError(f"expected distinct representations, got {v}")
         return out
-
-    @model_validator(mode="after")
-    def _refs(self) -> ExperimentConfig:
-        for task, rep in self.reference.items():
-            if rep != "best" and rep not in self.representations:
-                raise ValueError(f"reference.{task}: expected 'best' or one of "
-                                 f"{self.representations}, got {rep!r}")
-        return self
 
 
 def load_experiment(path: Path | str) -> ExperimentConfig:
@@ -192,16 +152,31 @@ def load_experiment(path: Path | str) -> ExperimentConfig:
 
 
 def check_referenced(cfg: ExperimentConfig, source: str) -> None:
-    """Load every config file the experiment names (one-line errors), check task names."""
-    from afford.conditions.learn import ConditionsConfig
-    from afford.config import load_config, load_world
-    from afford.policy.learner import load_task
+    """Load every config file the experiment names and check the names it uses against them:
+    representations and expected-split skills / features against the world kind, task names
+    (one-line :class:`ConfigError`)."""
+    from afford.learn_conditions import load_ga_config
+    from afford.policy.states import build_representation, check_spec
+    from afford.tasks import load_task
+    from afford.worlds import kind_of, load_world_config
 
-    load_world(cfg.world)
-    load_config(ConditionsConfig, cfg.conditions)
+    world_cfg = load_world_config(cfg.world)
+    kind = kind_of(world_cfg)
+    for rep in cfg.representations:
+        try:
+            rkind, arg = check_spec(rep, kind)
+            if rkind != "acquired" or arg is not None:  # acquired needs learned conditions
+                build_representation(rep, kind, world_cfg)
+        except AffordError as e:
+            raise ConfigError(f"{source}: key 'representations': {e}") from None
+    for task, rep in cfg.reference.items():
+        if rep != "best" and rep not in cfg.representations:
+            raise ConfigError(f"{source}: key 'reference.{task}': expected 'best' or one of "
+                              f"{cfg.representations}, got {rep!r}")
+    load_ga_config(cfg.conditions)
     if cfg.figure1.enabled:
-        load_world(cfg.figure1.world)
-    names = [load_task(t).name for t in cfg.tasks]
+        load_world_config(cfg.figure1.world)
+    names = [load_task(t, kind).name for t in cfg.tasks]
     if len(set(names)) != len(names):
         raise ConfigError(f"{source}: key 'tasks': expected tasks with distinct names, got {names}")
     for key in ("reference", "expected_splits"):
@@ -209,87 +184,17 @@ def check_referenced(cfg: ExperimentConfig, source: str) -> None:
             if t not in names:
                 raise ConfigError(f"{source}: key '{key}.{t}': expected one of the task names "
                                   f"{names}")
+    for t, split in cfg.expected_splits.items():  # skill and feature names of the world
+        for key, value, choices in (("action", split.action, kind.skills),
+                                    ("feature", split.feature, kind.language.names)):
+            if value is not None and value not in choices:
+                raise ConfigError(f"{source}: key 'expected_splits.{t}.{key}': expected one of "
+                                  f"{list(choices)}, got {value!r}")
 
 
 # ---------------------------------------------------------------------------------------------
-# Jobs
+# Running one job
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Job:
-    """One stage run: ``kind`` in simulate | conditions | train, its folder and parameters."""
-
-    kind: str
-    name: str
-    run_dir: str
-    params: dict[str, Any] = field(hash=False, default_factory=dict)
-
-    @property
-    def path(self) -> Path:
-        return Path(self.run_dir)
-
-
-@dataclass
-class JobResult:
-    job: Job
-    ok: bool
-    seconds: float
-    skipped: bool = False
-    error: str = ""
-    info: dict[str, Any] = field(default_factory=dict)
-
-
-OUTPUTS: dict[str, tuple[str, ...]] = {
-    "simulate": ("experiences.mcap", "config.yaml"),
-    "conditions": ("conditions.yaml",),
-    "conditions+convergence": ("conditions.yaml", "convergence.csv", "convergence.png"),
-    "train": ("learning_curve.csv", "state_space.json", "policy.yaml", "config.yaml"),
-}
-
-
-def _outputs(job: Job) -> tuple[str, ...]:
-    if job.kind == "conditions" and job.params.get("convergence"):
-        return OUTPUTS["conditions+convergence"]
-    return OUTPUTS[job.kind]
-
-
-def _portable(job: Job) -> dict[str, Any]:
-    """``job.params`` with paths inside the experiment folder written relative to it
-    (``{experiment}/jobs/...``), so a moved or renamed experiment folder still resumes."""
-    root = next((p.parent for p in job.path.resolve().parents if p.name == "jobs"), None)
-    if root is None:
-        return job.params
-    prefix = str(root) + os.sep
-
-    def conv(v: Any) -> Any:
-        if isinstance(v, str) and v.startswith(prefix):
-            return "{experiment}/" + v[len(prefix):].replace(os.sep, "/")
-        if isinstance(v, dict):
-            return {k: conv(x) for k, x in v.items()}
-        if isinstance(v, list):
-            return [conv(x) for x in v]
-        return v
-
-    return conv(job.params)
-
-
-def is_done(job: Job) -> bool:
-    """Finished: the ``done.json`` marker holds the same parameters and every output exists."""
-    import json
-
-    marker = job.path / DONE
-    if not marker.is_file():
-        return False
-    try:
-        done = json.loads(marker.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    # markers written before paths were stored relative to the experiment hold absolute ones
-    if done.get("kind") != job.kind or done.get("params") not in (_portable(job), job.params):
-        return False
-    return all((job.path / f).is_file() and (job.path / f).stat().st_size > 0
-               for f in _outputs(job))
-
-
 def run_job(job: Job) -> JobResult:
     """Run one job in this process (the function the backends map); never raises."""
     t0 = time.perf_counter()
@@ -306,14 +211,14 @@ def run_job(job: Job) -> JobResult:
             pass
         return JobResult(job, ok=False, seconds=time.perf_counter() - t0, error=msg)
     secs = time.perf_counter() - t0
-    write_json(job.path / DONE, {"kind": job.kind, "name": job.name, "params": _portable(job),
-                                 "seconds": round(secs, 3), "info": info,
-                                 "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})
+    mark_done(job, secs, info)
     return JobResult(job, ok=True, seconds=secs, info=info)
 
 
 def _run(job: Job) -> dict[str, Any]:
-    from afford.config import load_config, load_world
+    from afford.config import CONFIG_DIR
+    from afford.tasks import load_task
+    from afford.worlds import load_world_config
 
     p = job.params
     run_dir = job.path
@@ -324,20 +229,22 @@ def _run(job: Job) -> dict[str, Any]:
     if job.kind == "simulate":
         from afford.simulate import run_simulate
 
-        s = run_simulate(load_world(p["world"]), run_dir, experiences=p["experiences"],
-                         seed=p["seed"], policy=p["policy"], console=quiet, progress=False)
+        task = load_task(p.get("task") or CONFIG_DIR / "tasks" / "explore.yaml")
+        s = run_simulate(load_world_config(p["world"]), task, run_dir,
+                         experiences=p["experiences"], seed=p["seed"], policy=p["policy"],
+                         console=quiet, progress=False)
         return {"experiences": s.experiences, "episodes": s.episodes}
     if job.kind == "conditions":
-        from afford.conditions.learn import ConditionsConfig, run_learn_conditions
+        from afford.learn_conditions import load_ga_config, run_learn_conditions
 
-        cfg = load_config(ConditionsConfig, p["config"])
+        cfg = load_ga_config(p["config"])
         run_learn_conditions(cfg, [Path(p["log"])], run_dir / "conditions.yaml",
                              convergence=bool(p.get("convergence")), console=None)
         return {}
     if job.kind == "train":
-        from afford.policy.learner import load_task, run_train_policy
+        from afford.train_policy import run_train_policy
 
-        res = run_train_policy(load_world(p["world"]), load_task(p["task"]), run_dir,
+        res = run_train_policy(load_world_config(p["world"]), load_task(p["task"]), run_dir,
                                representation=p["representation"],
                                conditions=Path(p["conditions"]) if p["conditions"] else None,
                                experiences=p["experiences"], seed=p["seed"], console=quiet,
@@ -346,82 +253,6 @@ def _run(job: Job) -> dict[str, Any]:
         return {"final_return": last.eval_return, "states_visited": last.states_visited,
                 "splits": len(res.splits)}
     raise AffordError(f"unknown job kind {job.kind!r}")
-
-
-# ---------------------------------------------------------------------------------------------
-# Backends
-# ---------------------------------------------------------------------------------------------
-class Backend(Protocol):
-    """Runs independent jobs; yields each result as soon as it is available (any order)."""
-
-    workers: int
-
-    def map(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[R]: ...
-
-    def close(self) -> None: ...
-
-
-class SerialBackend:
-    """Runs jobs one after the other in this process (tests, debugging)."""
-
-    workers = 1
-
-    def map(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[R]:
-        for j in jobs:
-            yield fn(j)
-
-    def close(self) -> None:
-        pass
-
-
-class LocalProcessBackend:
-    """Runs jobs in ``workers`` local processes (``forkserver`` where available, else ``spawn``).
-
-    One pool serves every ``map`` call until :meth:`close`. Worker processes get single-threaded
-    BLAS so that ``workers`` processes use ``workers`` cores.
-    """
-
-    def __init__(self, workers: int | None = None) -> None:
-        self.workers = max(1, workers or os.cpu_count() or 1)
-        self._pool: ProcessPoolExecutor | None = None
-
-    def _get_pool(self) -> ProcessPoolExecutor:
-        if self._pool is None:
-            methods = multiprocessing.get_all_start_methods()
-            ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-            for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-                os.environ.setdefault(var, "1")  # inherited by the workers
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx)
-        return self._pool
-
-    def map(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[R]:
-        if not jobs:
-            return
-        pool = self._get_pool()
-        pending: set[Future[R]] = {pool.submit(fn, j) for j in jobs}
-        try:
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    yield f.result()
-        except BaseException:
-            for f in pending:
-                f.cancel()
-            raise
-
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-
-def make_backend(workers: int | None) -> Backend:
-    """``workers == 1``: :class:`SerialBackend`; otherwise :class:`LocalProcessBackend`."""
-    if workers is not None and workers < 1:
-        raise AffordError(f"--workers: expected >= 1, got {workers}")
-    if workers == 1:
-        return SerialBackend()
-    return LocalProcessBackend(workers)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -443,6 +274,7 @@ class Plan:
     train: dict[tuple[str, str, int], Job]  # (task, rep, seed) -> job
     exploration: Job
     conditions: Job
+    sparse: Job | None
     sparse_conditions: Job | None
 
     @property
@@ -453,7 +285,7 @@ class Plan:
 def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = None,
                     full: bool = False) -> Plan:
     """The jobs of ``cfg`` in ``run_dir`` (nothing is run)."""
-    from afford.policy.learner import load_task
+    from afford.tasks import load_task
 
     f = cfg.full if full else FullConfig()
     n_seeds = seeds if seeds is not None else (f.seeds or cfg.seeds)
@@ -467,7 +299,8 @@ def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = No
         "config": str(cfg.conditions), "log": str(expl.path / "experiences.mcap"),
         "convergence": False, "after": expl.params})
     stages: list[list[Job]] = [[expl], [cond], []]
-    sparse_cond = None
+    sp: Job | None = None
+    sparse_cond: Job | None = None
     if cfg.figure1.enabled:
         sp = Job("simulate", "sparse", str(jobs_dir / "sparse"), {
             "world": str(cfg.figure1.world), "policy": "random", "seed": cfg.figure1.seed,
@@ -503,7 +336,7 @@ def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = No
     stages[2].sort(key=lambda j: not (j.kind == "conditions"
                                       or j.params.get("representation") == "acquired"))
     return Plan(seeds=seed_list, experiences=exps, task_files=files, stages=stages, train=train,
-                exploration=expl, conditions=cond, sparse_conditions=sparse_cond)
+                exploration=expl, conditions=cond, sparse=sp, sparse_conditions=sparse_cond)
 
 
 @dataclass
@@ -523,23 +356,53 @@ class ExperimentResult:
         return sum(1 for r in self.results if r.skipped)
 
 
+def write_index(plan: Plan, run_dir: Path) -> Path:
+    """The results index of a finished experiment (``results.json`` / ``results.csv``)."""
+    root = Path(run_dir).resolve()
+
+    def rel(j: Job) -> str:
+        return j.path.resolve().relative_to(root).as_posix()
+
+    def entry(j: Job) -> JobEntry:
+        return JobEntry(kind=j.kind, run_dir=rel(j), params=portable_params(j))
+
+    return write_results_index(
+        Path(run_dir), plan.seeds, plan.experiences, entry(plan.exploration),
+        entry(plan.conditions), None if plan.sparse is None else entry(plan.sparse),
+        None if plan.sparse_conditions is None else entry(plan.sparse_conditions),
+        [TrainRun(task, rep, seed, rel(j), int(j.params["experiences"]))
+         for (task, rep, seed), j in plan.train.items()])
+
+
 def run_experiment(cfg: ExperimentConfig, run_dir: Path, workers: int | None = None,
                    seeds: int | None = None, full: bool = False, console: Console | None = None,
-                   backend: Backend | None = None, progress: bool = True) -> ExperimentResult:
-    """Run (or resume) the experiment in ``run_dir``; write figures, summary.md and summary.csv."""
-    from afford.figures import write_figures_and_summary
+                   backend: Backend | str | None = None, progress: bool = True
+                   ) -> ExperimentResult:
+    """Run (or resume) the experiment in ``run_dir``; then write the results index and, through
+    :func:`afford.report.run_report`, the figures, summary.md and summary.csv.
 
+    ``backend`` is a :class:`Backend` (left open for the caller to close), a backend name for
+    :func:`afford.backends.make_backend`, or None: ``serial`` when ``workers == 1``, else
+    ``local``.
+    """
     console = console or Console()
     t0 = time.perf_counter()
     run_dir = Path(run_dir)
     plan = plan_experiment(cfg, run_dir, seeds=seeds, full=full)
+    if backend is None or isinstance(backend, str):
+        be = make_backend(backend or ("serial" if workers == 1 else "local"), workers)
+        own_backend = True
+    else:
+        be, own_backend = backend, False
     run_dir.mkdir(parents=True, exist_ok=True)
+    # the index exists only while it describes the folder: from here until every job is done
+    # it does not
+    for name in (RESULTS_JSON, RESULTS_CSV):
+        (run_dir / name).unlink(missing_ok=True)
     write_yaml(run_dir / "experiment.yaml",
                {"experiment": dump_config(cfg), "resolved": {
                    "seeds": plan.seeds, "experiences": plan.experiences, "full": full}},
                header="# resolved config of this afford experiment run")
-    own_backend = backend is None
-    be = backend if backend is not None else make_backend(workers)
     results: list[JobResult] = []
     failed: list[JobResult] = []
     prog = Progress(TextColumn("experiment {task.description}"), BarColumn(),
@@ -573,14 +436,16 @@ def run_experiment(cfg: ExperimentConfig, run_dir: Path, workers: int | None = N
         raise AffordError(f"{len(failed)} experiment job(s) failed; first: {first.job.name}: "
                           f"{first.error} (traceback in {first.job.path / 'error.txt'}); "
                           f"re-run with --out {run_dir} to resume")
-    summary = write_figures_and_summary(plan, run_dir, cfg, console=console)
+    index = write_index(plan, run_dir)
+    summary = run_report(run_dir, console=console)
     secs = time.perf_counter() - t0
     res = ExperimentResult(run_dir, plan, results, secs, summary)
     console.print(f"{res.ran} job(s) run, {res.skipped} skipped (finished earlier); "
-                  f"{secs:.1f} s wall; wrote {summary} and {run_dir / 'figures'}")
+                  f"{secs:.1f} s wall; results index {index}")
     return res
 
 
-__all__ = ["Backend", "ExperimentConfig", "ExperimentResult", "Job", "JobResult",
-           "LocalProcessBackend", "SerialBackend", "is_done", "load_experiment", "make_backend",
-           "plan_experiment", "run_experiment", "run_job"]
+__all__ = ["DONE", "Backend", "ExpectedSplit", "ExperimentConfig", "ExperimentResult", "Job",
+           "JobResult", "LocalProcessBackend", "Plan", "SerialBackend", "is_done",
+           "load_experiment", "make_backend", "plan_experiment", "rep_dirname", "run_experiment",
+           "run_job", "write_index"]

@@ -14,20 +14,13 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
+from afford.backends import BACKENDS, LocalProcessBackend, SerialBackend, make_backend
 from afford.cli import app
 from afford.config import CONFIG_DIR
-from afford.errors import ConfigError
-from afford.experiment import (
-    DONE,
-    ExperimentResult,
-    LocalProcessBackend,
-    SerialBackend,
-    is_done,
-    load_experiment,
-    plan_experiment,
-    run_experiment,
-)
-from afford.figures import experiences_to_reach, mean_ci, read_curve
+from afford.errors import AffordError, ConfigError
+from afford.experiment import ExperimentResult, load_experiment, plan_experiment, run_experiment
+from afford.jobs import DONE, is_done
+from afford.summary import Curve, experiences_to_reach, mean_ci, read_curve
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -165,8 +158,6 @@ def test_resume_skips_finished_jobs(tiny_run: tuple[Path, Path, ExperimentResult
 
 
 def test_curve_helpers() -> None:
-    from afford.figures import Curve
-
     c = Curve(np.array([0, 10, 20, 30]), np.array([1, 2, 3, 3]), np.array([0.0, 0.9, 0.5, 0.9]),
               np.zeros(4, dtype=int))
     assert experiences_to_reach(c, 0.8) == 30  # the dip at 20 does not count as reached at 10
@@ -185,6 +176,9 @@ def _bad(tmp_path: Path, data: dict[str, Any]) -> Path:
 @pytest.mark.parametrize(("data", "match"), [
     ({"seeds": 0}, r"bad\.yaml: key 'seeds'"),
     ({"representations": ["acquired", "discretized:x"]}, r"key 'representations'"),
+    ({"representations": ["acquired", "sonar"]}, r"key 'representations'"),
+    ({"representations": ["acquired", "expert", "expert "]}, r"key 'representations'"),
+    ({"reference": {"forage": "discretized:7"}}, r"key 'reference\.forage': expected 'best'"),
     ({"sedes": 3}, r"unknown key 'sedes'"),
     ({"tasks": ["no-such-task.yaml"]}, r"no-such-task\.yaml: config file not found"),
     ({"reference": {"nope": "expert"}}, r"reference\.nope"),
@@ -236,3 +230,30 @@ def test_moved_experiment_folder_still_resumes(tiny_run: tuple[Path, Path, Exper
     marker = json.loads((moved / "jobs" / "train" / "forage" / "acquired" / "seed-0" / DONE)
                         .read_text())
     assert marker["params"]["conditions"] == "{experiment}/jobs/conditions/conditions.yaml"
+
+
+def test_make_backend_names() -> None:
+    assert BACKENDS == ("local", "serial")
+    local = make_backend("local", 2)
+    assert isinstance(local, LocalProcessBackend) and local.workers == 2
+    local.close()
+    assert isinstance(make_backend("serial", None), SerialBackend)
+    assert list(make_backend("serial", 4).map(lambda x: x * 2, [1, 2])) == [2, 4]
+
+
+@pytest.mark.parametrize(("name", "workers", "match"), [
+    ("ray", None, r"--backend: expected one of local, serial, got 'ray'"),
+    ("Local", 2, r"expected one of local, serial"),
+    ("local", 0, r"--workers: expected >= 1, got 0"),
+])
+def test_make_backend_errors(name: str, workers: int | None, match: str) -> None:
+    with pytest.raises(AffordError, match=match) as e:
+        make_backend(name, workers)
+    assert "\n" not in str(e.value)
+
+
+def test_unknown_backend_fails_before_any_job(tmp_path: Path) -> None:
+    cfg = load_experiment(_tiny_config(tmp_path))
+    with pytest.raises(AffordError, match="--backend"):
+        run_experiment(cfg, tmp_path / "out", backend="cluster", progress=False)
+    assert not (tmp_path / "out").exists()

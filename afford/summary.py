@@ -1,0 +1,370 @@
+"""Statistics and tables of ``afford experiment``: ``summary.md`` and ``summary.csv``.
+
+Everything here works on data already read from the run folders (:class:`Curve` from a
+``learning_curve.csv``, split records from a ``state_space.json``); :mod:`afford.report` reads
+the folders and :mod:`afford.figures` draws the figures.
+
+Per task and representation the summary gives the final return (mean and 95% CI over seeds),
+experiences to reach 95% of the reference return, states visited at the end, the share of seeds
+with a split (any, and the task's expected one) and the split rules.
+
+"Experiences to reach 95%" of a seed is the first evaluation point from which the seed's
+evaluation return stays >= 0.95 x reference at every later evaluation point (so a lucky
+single evaluation does not count); seeds that never get there are reported as not reached and
+left out of the mean. The reference is the expert representation's mean final return for the
+paper's ``forage`` task and the best representation's mean final return for the other tasks
+(the expert 5-state space cannot see colour or shape, so it is only an expert-*style* baseline
+there); the config's ``reference`` mapping can change this per task.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field
+from rich.table import Table
+
+from afford.config import StrictModel
+
+REACH_SHARE = 0.95
+
+#: A split record of ``state_space.json`` (state, action, kind, rule, children, experience, ...).
+Split = dict[str, Any]
+
+# two-sided 95% Student t quantiles by degrees of freedom (1.96 beyond the table)
+_T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+        2.060, 2.056, 2.052, 2.048, 2.045, 2.042]
+
+
+def mean_ci(values: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
+    """Mean and 95% Student t confidence interval of the mean (a single value: zero width)."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    m = float(v.mean())
+    if v.size < 2:
+        return m, m, m
+    df = v.size - 1
+    t = _T95[df - 1] if df <= len(_T95) else 1.96
+    h = t * float(v.std(ddof=1)) / math.sqrt(v.size)
+    return m, m - h, m + h
+
+
+def fmt_value(x: Any) -> str:
+    """How numbers are written in the experiment's CSV files (floats with 6 decimals)."""
+    return f"{x:.6f}" if isinstance(x, float) else str(x)
+
+
+@dataclass
+class Curve:
+    """The evaluation points of one train-policy run."""
+
+    experiences: np.ndarray
+    states: np.ndarray
+    returns: np.ndarray
+    splits: np.ndarray
+
+
+def read_curve(path: Path) -> Curve:
+    """A ``learning_curve.csv`` of a train-policy run."""
+    with path.open(encoding="utf-8", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return Curve(np.array([int(r["experiences"]) for r in rows]),
+                 np.array([int(r["states_visited"]) for r in rows]),
+                 np.array([float(r["eval_return"]) for r in rows]),
+                 np.array([int(r["splits"]) for r in rows]))
+
+
+def experiences_to_reach(curve: Curve, target: float) -> int | None:
+    """First evaluation point from which the return stays >= ``target``; None if never."""
+    ok = curve.returns >= target - 1e-12
+    if not ok[-1]:
+        return None
+    i = len(ok) - 1
+    while i > 0 and ok[i - 1]:
+        i -= 1
+    return int(curve.experiences[i])
+
+
+def _value_at(curve: Curve, n: int, which: Literal["return", "states"]) -> float | None:
+    """Value of the last evaluation point at or before ``n`` experiences (None if n is beyond
+    the run)."""
+    if curve.experiences[-1] < n:
+        return None
+    i = int(np.searchsorted(curve.experiences, n, side="right")) - 1
+    arr = curve.returns if which == "return" else curve.states
+    return float(arr[max(i, 0)])
+
+
+# ---------------------------------------------------------------------------------------------
+class ExpectedSplit(StrictModel):
+    """The task-specific split a task is built to need; the summary counts the seeds whose
+    acquired run made one that matches every given field (unset fields match anything).
+
+    Skill and feature names belong to the world: :func:`afford.experiment.check_referenced`
+    checks them against the experiment's world kind."""
+
+    action: str | None = Field(
+        None, description="skill (action) whose experiences E_{a,s} the split bipartitions")
+    kind: Literal["value", "reinforcement"] | None = Field(
+        None, description="value (eq. 13) or reinforcement (eq. 14) interval bipartition")
+    feature: str | None = Field(None, description="feature the split rule must test")
+
+    def matches(self, split: Split) -> bool:
+        """Whether one split record of ``state_space.json`` is this split."""
+        return ((self.action is None or split.get("action") == self.action)
+                and (self.kind is None or split.get("kind") == self.kind)
+                and (self.feature is None
+                     or re.search(rf"\b{re.escape(self.feature)}\b", split.get("rule", ""))
+                     is not None))
+
+    def describe(self) -> str:
+        parts = [f"by {self.action}" if self.action else "by any action",
+                 f"({self.kind})" if self.kind else "", f"on {self.feature}" if self.feature else ""]
+        return " ".join(p for p in parts if p)
+
+
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class RepSummary:
+    """One row of ``summary.csv``: a task and representation over all seeds."""
+
+    task: str
+    representation: str
+    seeds: int
+    final_return: float
+    final_ci_low: float
+    final_ci_high: float
+    reference: float
+    reached: int
+    experiences_to_95: float | None
+    states_final: float
+    split_share: float
+    expected_share: float | None  # share of seeds with the task's expected split (None: not set)
+    split_rules: list[str]
+    return_at_300: float | None
+    states_at_500: float | None
+
+
+def summarize_task(task: str, curves: dict[str, list[Curve]], splits: dict[str, list[list[Split]]],
+                   reference_rep: str, expected: ExpectedSplit | None = None,
+                   ) -> tuple[list[RepSummary], str]:
+    """Per-representation summary of one task; returns (rows, name of the reference)."""
+    finals = {rep: mean_ci([float(c.returns[-1]) for c in cs])[0]
+              for rep, cs in curves.items() if cs}
+    if reference_rep != "best" and reference_rep in finals:
+        ref, ref_name = finals[reference_rep], reference_rep
+    else:
+        ref_name = max(finals, key=lambda r: finals[r])
+        ref = finals[ref_name]
+    rows = []
+    for rep, cs in curves.items():
+        if not cs:
+            continue
+        m, lo, hi = mean_ci([float(c.returns[-1]) for c in cs])
+        reach = [experiences_to_reach(c, REACH_SHARE * ref) for c in cs] if ref > 0 else []
+        got = [r for r in reach if r is not None]
+        sp = splits.get(rep, [[] for _ in cs])
+        rules = Counter(f"{s['state']} by {s['action']} ({s['kind']}): {s['rule']}"
+                        for seed_splits in sp for s in seed_splits)
+        r300 = [v for c in cs if (v := _value_at(c, 300, "return")) is not None]
+        s500 = [v for c in cs if (v := _value_at(c, 500, "states")) is not None]
+        rows.append(RepSummary(
+            task=task, representation=rep, seeds=len(cs), final_return=m, final_ci_low=lo,
+            final_ci_high=hi, reference=ref, reached=len(got),
+            experiences_to_95=float(np.mean(got)) if got else None,
+            states_final=float(np.mean([c.states[-1] for c in cs])),
+            split_share=_share([len(s) > 0 for s in sp]),
+            expected_share=None if expected is None else _share(
+                [any(expected.matches(x) for x in s) for s in sp]),
+            split_rules=[f"{k} [{v}x]" for k, v in rules.most_common()],
+            return_at_300=float(np.mean(r300)) if len(r300) == len(cs) else None,
+            states_at_500=float(np.mean(s500)) if len(s500) == len(cs) else None))
+    return rows, ref_name
+
+
+def _share(flags: list[bool]) -> float:
+    """Share of True among per-seed flags (0 for no seeds)."""
+    return float(np.mean(flags)) if flags else 0.0
+
+
+def _n(x: float | None, fmt: str = ".3f") -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
+
+
+def graph_seed(seeds: Sequence[int], task: str, splits: Sequence[list[Split]],
+               expected: ExpectedSplit | None = None) -> int:
+    """The seed whose acquired state graph is drawn: the first seed whose run made the task's
+    expected split (without one: for ``forage`` a rule on size, the paper's split; for other
+    tasks a reinforcement-interval split, eq. 14); else the first seed with any split, else the
+    first seed. ``splits`` holds the split records of each seed, in the order of ``seeds``."""
+    def wanted(x: Split) -> bool:
+        if expected is not None:
+            return expected.matches(x)
+        return "size(" in x["rule"] if task == "forage" else x["kind"] == "reinforcement"
+
+    for s, sp in zip(seeds, splits, strict=True):
+        if any(wanted(x) for x in sp):
+            return s
+    for s, sp in zip(seeds, splits, strict=True):
+        if sp:
+            return s
+    return seeds[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# File names of the figures (written by afford.report, referred to by summary.md)
+# ---------------------------------------------------------------------------------------------
+FIG1 = "fig1_convergence"
+
+
+def fig3_name(task: str) -> str:
+    return f"fig3_states_{task}"
+
+
+def fig4_name(task: str) -> str:
+    return f"fig4_return_{task}"
+
+
+def graph_name(task: str) -> str:
+    return f"state_graph_{task}"
+
+
+@dataclass
+class TaskSummary:
+    """What summary.md says about one task."""
+
+    task: str
+    experiences: int
+    rows: list[RepSummary]
+    reference_rep: str              # the configured reference ('best' or a representation)
+    reference_name: str             # the representation the reference return came from
+    expected: ExpectedSplit | None
+    graph_seed: int | None          # seed of the drawn acquired state graph (None: not drawn)
+
+
+def summary_markdown(name: str, seeds: Sequence[int], exploration_experiences: int,
+                     exploration_policy: str, conditions_dir: str, representations: Sequence[str],
+                     tasks: Sequence[TaskSummary], figure1: bool) -> str:
+    """The text of ``summary.md``."""
+    md: list[str] = [f"# afford experiment `{name}`", ""]
+    md += [f"Seeds: {len(seeds)} ({seeds[0]}..{seeds[-1]}); exploration: "
+           f"{exploration_experiences} experiences ({exploration_policy} policy); conditions "
+           f"learned once in `{conditions_dir}` and reused by every task.",
+           "",
+           f"*Experiences to 95%*: per seed, the first evaluation point from which the evaluation "
+           f"return stays >= {REACH_SHARE:.0%} of the reference at every later evaluation point; "
+           "the mean is over the seeds that get there (`reached` counts them). The reference is "
+           "the expert's mean final return for `forage` and the best representation's mean "
+           "final return for other tasks. Final return: mean over seeds with a 95% Student t "
+           "interval.", ""]
+    for ts in tasks:
+        task, rows = ts.task, ts.rows
+        md += [f"## Task `{task}` ({ts.experiences} experiences per run)", ""]
+        ref_val = rows[0].reference if rows else math.nan
+        md.append(f"Reference return: {ref_val:.3f} ({ts.reference_name}"
+                  f"{' mean final return' if ts.reference_rep != 'best' else ', the best mean final return'}"
+                  f"); 95% of it: {REACH_SHARE * ref_val:.3f}.")
+        if task != "forage" and "expert" in representations:
+            md.append("Note: `expert` is the paper's hand-designed 5-state space for `forage`; it "
+                      "cannot see colour or shape, so for this task it is only an expert-*style* "
+                      "baseline, not an optimal representation.")
+        if ts.expected is not None:
+            md.append(f"Expected split (`expected_splits.{task}`): {ts.expected.describe()}; "
+                      "*seeds with expected split* counts the seeds whose run made one.")
+        md += ["", "| representation | final return (95% CI) | experiences to 95% (reached) | "
+               "states at end | seeds with any split | seeds with expected split | "
+               "split rules (count) |",
+               "|---|---|---|---|---|---|---|"]
+        for r in rows:
+            exp_share = "-" if r.expected_share is None else f"{r.expected_share:.0%}"
+            md.append(f"| {r.representation} | {r.final_return:.3f} ({r.final_ci_low:.3f} .. "
+                      f"{r.final_ci_high:.3f}) | {_n(r.experiences_to_95, '.0f')} "
+                      f"({r.reached}/{r.seeds}) | {r.states_final:.1f} | "
+                      f"{r.split_share:.0%} | {exp_share} | "
+                      f"{'<br>'.join(r.split_rules) or '-'} |")
+        graph_note = "" if ts.graph_seed is None else (
+            f"State graph: `figures/{graph_name(task)}.png` (acquired, seed {ts.graph_seed}).")
+        md += ["", f"Figures: `figures/{fig3_name(task)}.png`, `figures/{fig4_name(task)}.png` "
+               "(CSV next to each). " + graph_note, ""]
+        if task == "forage":
+            md += _targets(rows)
+    if figure1:
+        md += ["## Figure 1", "", f"`figures/{FIG1}.png` (CSV: "
+               f"`figures/{FIG1}.csv`): held-out misclassified and undetermined share of "
+               "each outcome condition vs training experiences, learned from the sparse-world "
+               "log (find can fail there).", ""]
+    return "\n".join(md) + "\n"
+
+
+SUMMARY_CSV_HEADER: tuple[str, ...] = (
+    "task", "representation", "seeds", "final_return", "final_ci_low", "final_ci_high",
+    "reference_return", "seeds_reached_95", "experiences_to_95", "states_final", "split_share",
+    "expected_split_share", "return_at_300", "states_at_500", "split_rules")
+
+
+def summary_csv_rows(rows: Sequence[RepSummary]) -> list[list[Any]]:
+    """The rows of ``summary.csv`` (header :data:`SUMMARY_CSV_HEADER`)."""
+    def opt(x: float | None) -> str:
+        return "" if x is None else fmt_value(x)
+
+    return [[r.task, r.representation, r.seeds, fmt_value(r.final_return),
+             fmt_value(r.final_ci_low), fmt_value(r.final_ci_high), fmt_value(r.reference),
+             r.reached, opt(r.experiences_to_95), fmt_value(r.states_final),
+             fmt_value(r.split_share), opt(r.expected_share), opt(r.return_at_300),
+             opt(r.states_at_500), " || ".join(r.split_rules)] for r in rows]
+
+
+def _targets(rows: list[RepSummary]) -> list[str]:
+    """The paper's claims as checks (forage task)."""
+    by = {r.representation: r for r in rows}
+    out = ["Targets (forage):", ""]
+    acq, exp = by.get("acquired"), by.get("expert")
+    if acq is not None and exp is not None:
+        e = acq.experiences_to_95
+        ok = e is not None and e <= 50 and acq.reached == acq.seeds
+        out.append(f"- acquired reaches 95% of the expert's final return in <= 50 experiences: "
+                   f"{'yes' if ok else 'no'} (mean {_n(e, '.0f')}, {acq.reached}/{acq.seeds} "
+                   "seeds)")
+        for r in rows:
+            if r.representation.startswith("discretized"):
+                v = r.return_at_300
+                ok = v is not None and v < 0.8 * exp.final_return
+                out.append(f"- {r.representation} below 80% of the expert's final return at 300 "
+                           f"experiences: {'yes' if ok else 'no' if v is not None else 'n/a'} "
+                           f"({_n(v)} vs {0.8 * exp.final_return:.3f})")
+    if acq is not None:
+        v = acq.states_at_500
+        out.append(f"- acquired visits <= 8 states at 500 experiences: "
+                   f"{'n/a (runs shorter than 500)' if v is None else ('yes' if v <= 8 else 'no')}"
+                   f"{'' if v is None else f' (mean {v:.1f})'}")
+    return out + [""]
+
+
+def summary_table(rows: Sequence[RepSummary]) -> Table:
+    """The summary as a rich table for the console."""
+    t = Table(title="afford experiment summary")
+    for c in ("task", "representation", "final return (95% CI)", "exp. to 95%", "states",
+              "split", "expected split"):
+        t.add_column(c, no_wrap=True)
+    for r in rows:
+        t.add_row(r.task, r.representation,
+                  f"{r.final_return:.3f} ({r.final_ci_low:.3f}..{r.final_ci_high:.3f})",
+                  f"{_n(r.experiences_to_95, '.0f')} ({r.reached}/{r.seeds})",
+                  f"{r.states_final:.1f}", f"{r.split_share:.0%}",
+                  "-" if r.expected_share is None else f"{r.expected_share:.0%}")
+    return t
+
+
+__all__ = ["REACH_SHARE", "Curve", "ExpectedSplit", "RepSummary", "TaskSummary",
+           "experiences_to_reach", "graph_seed", "mean_ci", "read_curve", "summarize_task",
+           "summary_csv_rows", "summary_markdown", "summary_table"]
