@@ -52,7 +52,8 @@ def convergence_figure(csv_path: Path, png: Path) -> None:
         rows = list(csv.DictReader(f))
     names = list(dict.fromkeys(r["condition"] for r in rows))  # in file order
     plt = pyplot()
-    fig, axes = plt.subplots(2, 4, figsize=(16, 7), sharey=True)
+    n_skills = max(1, (len(names) + 1) // 2)  # a .pre and a .ind panel per skill
+    fig, axes = plt.subplots(2, n_skills, figsize=(4 * n_skills, 7), sharey=True, squeeze=False)
     for ax, name in zip(axes.T.ravel(), names, strict=False):
         rs = [r for r in rows if r["condition"] == name]
         n = [int(r["n_train"]) for r in rs]

@@ -36,7 +36,7 @@ from afford.conditions.learn import (
 )
 from afford.config import dump_config, load_config, load_yaml
 from afford.errors import AffordError, ConfigError
-from afford.io import write_bytes, write_text, write_yaml
+from afford.io import write_text, write_yaml
 from afford.types import Experience
 
 HEADER = ("# afford learned outcome conditions (paper eq. 3-6). 'text' is the readable form;\n"
@@ -86,8 +86,10 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def _write_convergence(rows: list[dict[str, Any]], names: Sequence[str], csv_path: Path,
-                       png_path: Path) -> None:
+def _write_convergence(rows: list[dict[str, Any]], csv_path: Path, png_path: Path) -> None:
+    """convergence.csv, and Figure 1 drawn from it (:func:`afford.figures.convergence_figure`)."""
+    from afford.figures import convergence_figure
+
     buf = io.StringIO()
     fields = ["condition", "n_train", "n_held_out", "error", "undetermined", "accuracy",
               "n_rules", "rules"]
@@ -96,34 +98,7 @@ def _write_convergence(rows: list[dict[str, Any]], names: Sequence[str], csv_pat
     for r in rows:
         w.writerow({k: ("" if r[k] is None else r[k]) for k in fields})
     write_text(csv_path, buf.getvalue())
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    n_skills = len(names) // 2
-    fig, axes = plt.subplots(2, n_skills, figsize=(4 * n_skills, 7), sharey=True, squeeze=False)
-    for ax, name in zip(axes.T.ravel(), names, strict=True):
-        rs = [r for r in rows if r["condition"] == name]
-        if rs:
-            n = [r["n_train"] for r in rs]
-            ax.plot(n, [r["error"] for r in rs], "o-", label="misclassified")
-            ax.plot(n, [r["undetermined"] for r in rs], "s--", label="undetermined")
-            ax.set_xscale("log")
-        ax.set_title(name)
-        ax.set_xlabel("training experiences")
-        ax.set_ylim(-0.02, 1.02)
-        ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel("share of held-out samples")
-    axes[1, 0].set_ylabel("share of held-out samples")
-    axes[0, 0].legend()
-    fig.suptitle("Convergence of the outcome conditions (cf. paper Figure 1)")
-    fig.tight_layout()
-    bio = io.BytesIO()
-    fig.savefig(bio, format="png", dpi=100)
-    plt.close(fig)
-    write_bytes(png_path, bio.getvalue())
+    convergence_figure(csv_path, png_path)
 
 
 def conditions_table(conds: Conditions) -> Table:
@@ -208,8 +183,7 @@ def run_learn_conditions(config: ConditionsConfig, logs: list[Path], out: Path,
         console.print(conditions_table(conds))
         console.print(f"wrote {out}")
     if rows is not None:
-        _write_convergence(rows, names, out.parent / "convergence.csv",
-                           out.parent / "convergence.png")
+        _write_convergence(rows, out.parent / "convergence.csv", out.parent / "convergence.png")
         if console is not None:
             console.print(f"wrote {out.parent / 'convergence.csv'} and "
                           f"{out.parent / 'convergence.png'}")
