@@ -17,8 +17,6 @@ from afford.errors import ConfigError
 
 M = TypeVar("M", bound=BaseModel)
 
-#: The shipped configs (``configs/`` at the top of the repository, package data in a wheel).
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 
 

@@ -88,5 +88,7 @@ class ForagingEnv(SkillEnv):
 
 
 def register_envs() -> None:
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="afford.envs:ForagingEnv")
+    """Register ``afford/Foraging-v0`` (also done lazily on ``import afford``)."""
+    from afford.registration import register_envs as register
+
+    register()

@@ -51,7 +51,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from afford.backends import Backend, LocalProcessBackend, SerialBackend, make_backend
-from afford.config import CONFIG_DIR, StrictModel, dump_config, load_yaml, validate
+from afford.config import StrictModel, dump_config, load_yaml, validate
 from afford.errors import AffordError, ConfigError
 from afford.io import write_yaml
 from afford.jobs import DONE, Job, JobResult, is_done, mark_done, portable_params
@@ -63,6 +63,7 @@ from afford.report import (
     run_report,
     write_results_index,
 )
+from afford.resources import config_dir, config_path
 from afford.summary import ExpectedSplit
 
 
@@ -75,13 +76,15 @@ class ExplorationConfig(StrictModel):
     experiences: int = Field(2000, ge=1, description="experiences of the exploration run")
     seed: int = Field(0, ge=0, description="seed of layouts and the random policy")
     policy: Literal["random", "expert"] = "random"
+    task: Path = Field(default_factory=lambda: config_path("tasks/explore"),
+                       description="the exploration task (episode rules of exploration runs)")
 
 
 class Figure1Config(StrictModel):
     """The sparse-world run whose find predictor convergence is Figure 1."""
 
     enabled: bool = True
-    world: Path = Field(CONFIG_DIR / "world" / "sparse.yaml")
+    world: Path = Field(default_factory=lambda: config_path("world/sparse"))
     experiences: int = Field(2000, ge=1)
     seed: int = Field(0, ge=0)
 
@@ -100,11 +103,11 @@ class ExperimentConfig(StrictModel):
     """One comparison: world, exploration, tasks x representations x seeds, and figure sizes."""
 
     name: str = "paper"
-    world: Path = Field(CONFIG_DIR / "world" / "foraging.yaml")
-    conditions: Path = Field(CONFIG_DIR / "conditions.yaml")
+    world: Path = Field(default_factory=lambda: config_path("world/foraging"))
+    conditions: Path = Field(default_factory=lambda: config_path("conditions"))
     exploration: ExplorationConfig = Field(default_factory=ExplorationConfig)
     figure1: Figure1Config = Field(default_factory=Figure1Config)
-    tasks: list[Path] = Field(default_factory=lambda: [CONFIG_DIR / "tasks" / "forage.yaml"],
+    tasks: list[Path] = Field(default_factory=lambda: [config_path("tasks/forage")],
                               min_length=1)
     reference: dict[str, str] = Field(default_factory=lambda: {"forage": "expert"})
     expected_splits: dict[str, ExpectedSplit] = Field(
@@ -141,11 +144,19 @@ def load_experiment(path: Path | str) -> ExperimentConfig:
     base = path.resolve().parent
 
     def res(p: Path) -> Path:
-        return p if p.is_absolute() else (base / p).resolve()
+        if p.is_absolute():
+            return p
+        q = (base / p).resolve()
+        if not q.exists():  # an edited copy of a shipped experiment: its refs are the shipped ones
+            shipped = (config_dir() / "experiments" / p).resolve()
+            if shipped.exists():
+                return shipped
+        return q
 
     cfg.world = res(cfg.world)
     cfg.conditions = res(cfg.conditions)
     cfg.figure1.world = res(cfg.figure1.world)
+    cfg.exploration.task = res(cfg.exploration.task)
     cfg.tasks = [res(t) for t in cfg.tasks]
     check_referenced(cfg, str(path))
     return cfg
@@ -174,8 +185,9 @@ def check_referenced(cfg: ExperimentConfig, source: str) -> None:
             raise ConfigError(f"{source}: key 'reference.{task}': expected 'best' or one of "
                               f"{cfg.representations}, got {rep!r}")
     load_ga_config(cfg.conditions)
+    load_task(cfg.exploration.task, kind)
     if cfg.figure1.enabled:
-        load_world_config(cfg.figure1.world)
+        load_task(cfg.exploration.task, kind_of(load_world_config(cfg.figure1.world)))
     names = [load_task(t, kind).name for t in cfg.tasks]
     if len(set(names)) != len(names):
         raise ConfigError(f"{source}: key 'tasks': expected tasks with distinct names, got {names}")
@@ -216,7 +228,6 @@ def run_job(job: Job) -> JobResult:
 
 
 def _run(job: Job) -> dict[str, Any]:
-    from afford.config import CONFIG_DIR
     from afford.tasks import load_task
     from afford.worlds import load_world_config
 
@@ -229,7 +240,7 @@ def _run(job: Job) -> dict[str, Any]:
     if job.kind == "simulate":
         from afford.simulate import run_simulate
 
-        task = load_task(p.get("task") or CONFIG_DIR / "tasks" / "explore.yaml")
+        task = load_task(p["task"])
         s = run_simulate(load_world_config(p["world"]), task, run_dir,
                          experiences=p["experiences"], seed=p["seed"], policy=p["policy"],
                          console=quiet, progress=False)
@@ -293,7 +304,8 @@ def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = No
         raise AffordError(f"--seeds: expected >= 1, got {n_seeds}")
     jobs_dir = Path(run_dir).resolve() / "jobs"
     expl = Job("simulate", "exploration", str(jobs_dir / "exploration"), {
-        "world": str(cfg.world), "policy": cfg.exploration.policy, "seed": cfg.exploration.seed,
+        "world": str(cfg.world), "task": str(cfg.exploration.task),
+        "policy": cfg.exploration.policy, "seed": cfg.exploration.seed,
         "experiences": f.exploration_experiences or cfg.exploration.experiences})
     cond = Job("conditions", "conditions", str(jobs_dir / "conditions"), {
         "config": str(cfg.conditions), "log": str(expl.path / "experiences.mcap"),
@@ -303,7 +315,8 @@ def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = No
     sparse_cond: Job | None = None
     if cfg.figure1.enabled:
         sp = Job("simulate", "sparse", str(jobs_dir / "sparse"), {
-            "world": str(cfg.figure1.world), "policy": "random", "seed": cfg.figure1.seed,
+            "world": str(cfg.figure1.world), "task": str(cfg.exploration.task),
+            "policy": "random", "seed": cfg.figure1.seed,
             "experiences": f.figure1_experiences or cfg.figure1.experiences})
         sparse_cond = Job("conditions", "sparse-conditions", str(jobs_dir / "sparse-conditions"),
                           {"config": str(cfg.conditions), "log": str(sp.path / "experiences.mcap"),

@@ -17,11 +17,13 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from afford.config import CONFIG_DIR
+from afford.resources import config_dir
 from afford.replay import run_replay
 from afford.simulate import run_simulate
 from afford.tasks import load_task
 from afford.worlds import kind_of, load_world_config
+
+CONFIG_DIR = config_dir()
 
 
 def bench(sizes: list[int], root: Path, console: Console) -> Table:

@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 
 from afford.backends import BACKENDS, LocalProcessBackend, SerialBackend, make_backend
 from afford.cli import app
-from afford.config import CONFIG_DIR
+from afford.resources import config_dir
 from afford.errors import AffordError, ConfigError
 from afford.experiment import ExperimentResult, load_experiment, plan_experiment, run_experiment
 from afford.jobs import DONE, is_done
@@ -24,6 +24,8 @@ from afford.summary import Curve, experiences_to_reach, mean_ci, read_curve
 
 J = TypeVar("J")
 R = TypeVar("R")
+
+CONFIG_DIR = config_dir()
 
 
 class CountingBackend(SerialBackend):

@@ -19,7 +19,7 @@ from rich.console import Console
 from test_experiment import _tiny_config
 
 from afford.backends import LocalProcessBackend, SerialBackend
-from afford.config import CONFIG_DIR
+from afford.resources import config_dir
 from afford.errors import AffordError
 from afford.experiment import ExperimentResult, load_experiment, run_experiment
 from afford.jobs import Job, JobResult
@@ -31,6 +31,8 @@ R = TypeVar("R")
 
 AFFORD = Path(__file__).resolve().parent.parent / "afford"
 PNG = b"\x89PNG\r\n\x1a\n"
+
+CONFIG_DIR = config_dir()
 
 
 def _small_config(tmp: Path, **changes: object) -> Path:
