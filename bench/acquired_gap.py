@@ -20,11 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from afford.worlds.foraging.config import load_world
 from afford.policy.evaluate import Evaluator
 from afford.tasks import load_task
 from afford.train_policy import run_train_policy
-from afford.worlds.foraging.types import SKILLS as ACTIONS
+from afford.worlds import kind_of, load_world_config
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -39,35 +38,37 @@ def main() -> None:
     cond = args.conditions or ROOT / "runs" / "exp_default" / "jobs" / "conditions" / "conditions.yaml"
     if not cond.is_file():
         raise SystemExit(f"--conditions: {cond} not found (run `afford experiment` first)")
-    world = load_world(ROOT / "configs" / "world" / "foraging.yaml")
+    world = load_world_config(ROOT / "configs" / "world" / "foraging.yaml")
     task = load_task(ROOT / "configs" / "tasks" / "forage.yaml")
+    kind = kind_of(world)
+    skills = kind.skills
     print("seed  split@  child   model Q(find)  Q(goto)   eval learned  eval find")
     for seed in [int(s) for s in args.seeds.split(",")]:
         with tempfile.TemporaryDirectory() as d:
             res = run_train_policy(world, task, Path(d), "acquired", cond, args.experiences, seed,
                                    progress=False, log_experiences=False)
-        learner = res.learner
-        assert learner is not None
+        agent = res.agent
+        assert agent is not None
         split = next((r for r in res.splits if r.action == "goto" and "size" in r.rule), None)
         if split is None:
             print(f"{seed:>4}  no size split by goto in {args.experiences} experiences")
             continue
         # the child whose goto leads to a large object: the lower-valued one after the split
-        kids = [c for c in split.children if c in learner.Q]
+        kids = [c for c in split.children if c in agent.Q]
         if len(kids) < 2:
             print(f"{seed:>4}  {split.experience:>6}  a child of {split.state} was split again")
             continue
-        large = min(kids, key=lambda c: float(np.max(learner.Q[c])))
-        q = learner.Q[large]
-        learned = Evaluator(world, task).evaluate(learner)[0]
-        forced = dict(learner.Q)
-        row = np.zeros(len(ACTIONS))
-        row[ACTIONS.index("find")] = 1.0
+        large = min(kids, key=lambda c: float(np.max(agent.Q[c])))
+        q = agent.Q[large]
+        learned = Evaluator(kind.make(world), task).evaluate(agent)[0]
+        forced = dict(agent.Q)
+        row = np.zeros(len(skills))
+        row[skills.index("find")] = 1.0
         forced[large] = row
-        learner.Q = forced
-        with_find = Evaluator(world, task).evaluate(learner)[0]
-        print(f"{seed:>4}  {split.experience:>6}  {large:<12} {q[ACTIONS.index('find')]:>8.3f}"
-              f"  {q[ACTIONS.index('goto')]:>8.3f}   {learned:>10.3f}  {with_find:>9.3f}")
+        agent.Q = forced
+        with_find = Evaluator(kind.make(world), task).evaluate(agent)[0]
+        print(f"{seed:>4}  {split.experience:>6}  {large:<12} {q[skills.index('find')]:>8.3f}"
+              f"  {q[skills.index('goto')]:>8.3f}   {learned:>10.3f}  {with_find:>9.3f}")
 
 
 if __name__ == "__main__":

@@ -10,19 +10,19 @@ Usage::
     python bench/conditions.py [--sizes 1000 5000 20000] [--world configs/world/foraging.yaml]
                                [--log runs/x/experiences.mcap] [--seed 0] [--skip-mux]
 
-Without ``--log`` the experiences are simulated once (``afford.simulate``) into
-``runs/bench_conditions_<world>/`` and reused on later runs. scikit-learn is imported here only.
+Without ``--log`` the experiences are simulated once (``afford.simulate`` under the exploration
+task ``configs/tasks/explore.yaml``) into ``runs/bench_conditions_<world>/`` and reused on later
+runs. scikit-learn is imported here only.
 """
 
 from __future__ import annotations
-
-from afford.worlds.foraging import KIND  # noqa: E402
 
 import argparse
 import itertools
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rich.console import Console
@@ -31,22 +31,22 @@ from rich.table import Table
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from afford.conditions.ga import GAConfig, RuleListClassifier  # noqa: E402
+from afford.conditions.ga import RuleListClassifier  # noqa: E402
 from afford.conditions.learn import (  # noqa: E402
-    condition_names,
     ConditionsConfig,
     _prepare,
+    condition_names,
     learn_conditions,
 )
-from afford.config import load_config
-from afford.worlds.foraging.config import load_world  # noqa: E402
+from afford.learn_conditions import load_ga_config  # noqa: E402
 from afford.logs import read_log  # noqa: E402
 from afford.types import Experience  # noqa: E402
+from afford.worlds import kind_of, load_world_config  # noqa: E402
 
-CONDITION_NAMES = condition_names(KIND.skills)
+EXPLORE = ROOT / "configs" / "tasks" / "explore.yaml"
 
 
-def experiences_for(world: Path, n: int, seed: int, log: Path | None,
+def experiences_for(world: Path, world_cfg: Any, n: int, seed: int, log: Path | None,
                     console: Console) -> list[Experience]:
     if log is None:
         run = ROOT / "runs" / f"bench_conditions_{world.stem}"
@@ -54,10 +54,11 @@ def experiences_for(world: Path, n: int, seed: int, log: Path | None,
         have = len(read_log(log).experiences) if log.exists() else 0
         if have < n:
             from afford.simulate import run_simulate
+            from afford.tasks import load_task
 
             console.print(f"simulating {n} experiences of {world} into {run} ...")
-            run_simulate(load_world(world), run, experiences=n, seed=seed, console=console,
-                         progress=False)
+            run_simulate(world_cfg, load_task(EXPLORE, kind_of(world_cfg)), run, experiences=n,
+                         seed=seed, console=console, progress=False)
     exps = read_log(log).experiences
     if len(exps) < n:
         console.print(f"[yellow]{log} holds only {len(exps)} experiences (< {n})[/]")
@@ -65,21 +66,25 @@ def experiences_for(world: Path, n: int, seed: int, log: Path | None,
 
 
 def bench_sizes(exps: list[Experience], sizes: list[int], cfg: ConditionsConfig,
-                console: Console) -> None:
+                world_kind: Any, console: Console) -> None:
     from sklearn.tree import DecisionTreeClassifier
 
+    skills, language = world_kind.skills, world_kind.language
+    names = condition_names(skills)
     for n in sizes:
         sub = exps[:n]
         t0 = time.perf_counter()
-        conds = learn_conditions(sub, cfg, np.random.default_rng(cfg.seed), KIND.skills, KIND.language)
+        conds = learn_conditions(sub, cfg, np.random.default_rng(cfg.seed), skills, language)
         ga_time = time.perf_counter() - t0
-        data = _prepare(sub, cfg.held_out, np.random.default_rng(cfg.seed))  # same split
-        table = Table(title=f"{len(sub)} experiences: GA all 8 conditions in {ga_time:.2f} s")
+        data = _prepare(sub, cfg.held_out, np.random.default_rng(cfg.seed), skills,
+                        language)  # same split
+        table = Table(title=f"{len(sub)} experiences: GA all {len(names)} conditions "
+                            f"in {ga_time:.2f} s")
         for col in ("condition", "GA rules", "GA acc", "GA undet.", "GA rule list",
                     "tree acc", "tree leaves", "tree s"):
             table.add_column(col, overflow="fold")
         tree_total = 0.0
-        for name in CONDITION_NAMES:
+        for name in names:
             a, kind = name.split(".")
             d = data[a]
             X, y = d.X[kind], d.y
@@ -96,7 +101,8 @@ def bench_sizes(exps: list[Experience], sizes: list[int], cfg: ConditionsConfig,
                           " | ".join(c.rule_list.lines()),
                           f"{100 * tacc:.2f}%", str(tree.get_n_leaves()), f"{tt:.3f}")
         console.print(table)
-        console.print(f"GA {ga_time:.2f} s vs decision trees {tree_total:.3f} s (all 8)\n")
+        console.print(f"GA {ga_time:.2f} s vs decision trees {tree_total:.3f} s "
+                      f"(all {len(names)})\n")
 
 
 def multiplexer(k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -140,13 +146,12 @@ def main() -> None:
     ap.add_argument("--skip-mux", action="store_true")
     args = ap.parse_args()
     console = Console(width=160)
-    cfg = load_config(ConditionsConfig, args.config)
-    cfg = cfg.model_copy(update={"seed": args.seed})
-    exps = experiences_for(args.world, max(args.sizes), args.seed, args.log, console)
-    bench_sizes(exps, args.sizes, cfg, console)
+    cfg = load_ga_config(args.config).model_copy(update={"seed": args.seed})
+    world_cfg = load_world_config(args.world)
+    exps = experiences_for(args.world, world_cfg, max(args.sizes), args.seed, args.log, console)
+    bench_sizes(exps, args.sizes, cfg, kind_of(world_cfg), console)
     if not args.skip_mux:
         bench_mux(console)
-    _ = GAConfig  # the GA settings are those of --config
 
 
 if __name__ == "__main__":

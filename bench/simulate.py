@@ -3,7 +3,8 @@
 Run: python bench/simulate.py [--experiences N] [--repeat K]
 Prints experiences/s, the bare-physics time for the same number of physics steps, the ratio
 afford rate / bare rate (target >= 1/3), and peak traced memory at N and 10,000 experiences
-(target: flat in N).
+(target: flat in N). The runs are ``afford simulate``'s defaults: configs/world/foraging.yaml,
+the exploration task configs/tasks/explore.yaml and the random policy.
 """
 
 from __future__ import annotations
@@ -17,16 +18,17 @@ from pathlib import Path
 import numpy as np
 import pymunk
 
-from afford.worlds.foraging.config import load_world
-from afford.simulate import episode_rng, run_simulate
-from afford.worlds.foraging import ForagingWorld as World
+from afford.runs import episode_rng
+from afford.simulate import run_simulate
+from afford.tasks import load_task
+from afford.worlds import kind_of, load_world_config
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def bare_pymunk(cfg, seed: int, steps: int) -> float:
     """Seconds for pymunk alone to step the same bodies (robot, objects, walls) ``steps`` times."""
-    world = World(cfg)
+    world = kind_of(cfg).make(cfg)
     world.reset(episode_rng(seed, 0))
     space: pymunk.Space = world.space
     body = world.robot
@@ -45,11 +47,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3,
                     help="runs of each, interleaved; the fastest of each is reported (noise)")
     args = ap.parse_args()
-    cfg = load_world(ROOT / "configs" / "world" / "foraging.yaml")
+    cfg = load_world_config(ROOT / "configs" / "world" / "foraging.yaml")
+    task = load_task(ROOT / "configs" / "tasks" / "explore.yaml", kind_of(cfg))
     with tempfile.TemporaryDirectory() as d:
         runs, bares = [], []
         for k in range(max(1, args.repeat)):
-            s = run_simulate(cfg, Path(d) / f"a{k}", experiences=args.experiences, seed=0,
+            s = run_simulate(cfg, task, Path(d) / f"a{k}", experiences=args.experiences, seed=0,
                              progress=False)
             runs.append(s)
             bares.append(bare_pymunk(cfg, 0, s.physics_steps))
@@ -64,7 +67,7 @@ def main() -> None:
         print(f"ratio afford/bare rate {afford_rate / bare_rate:.3f}  (target >= 0.333)")
         for n in (1000, 10000):
             tracemalloc.start()
-            run_simulate(cfg, Path(d) / f"m{n}", experiences=n, seed=1, progress=False)
+            run_simulate(cfg, task, Path(d) / f"m{n}", experiences=n, seed=1, progress=False)
             _, peak = tracemalloc.get_traced_memory()
             tracemalloc.stop()
             print(f"peak memory {n:>6} exp  {peak / 2**20:.1f} MiB")

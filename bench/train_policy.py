@@ -6,9 +6,10 @@ Run: python bench/train_policy.py [--quick] [--seeds N] [--workers W]
     (``--quick`` skips 10,000), the per-experience cost of learning (labelling, acting, model
     update, planning, split search; TrainResult.seconds_learn) as a ratio to the per-experience
     simulation cost (TrainResult.seconds_sim). Evaluation is pushed out of the way
-    (evaluation.every = 10**9: the learner evaluates only at 0 and at the end). The learning
-    time is also broken down by wrapping Learner methods (exclusive times: planning inside a
-    split's relabelling counts as split search). Target: learning <= 10% of simulation at 1,000.
+    (evaluation.every = 10**9: train-policy evaluates only at 0 and at the end). The learning
+    time is also broken down by wrapping Agent and Splitter methods (exclusive times: planning
+    inside a split's relabelling counts as split search). Target: learning <= 10% of simulation
+    at 1,000.
 
 (b) Sample efficiency. Over N seeds (default 10), 300 experiences per run, evaluation every
     10 experiences: the experiences needed until the evaluation return first reaches 95% of the
@@ -17,12 +18,11 @@ Run: python bench/train_policy.py [--quick] [--seeds N] [--workers W]
     table gives the median over seeds that reached it and how many did.
 
 The acquired runs need learned conditions: made here from 2,000 random-policy experiences on
-configs/world/foraging.yaml with configs/conditions.yaml (afford learn-conditions defaults).
+configs/world/foraging.yaml under configs/tasks/explore.yaml (afford simulate defaults), with
+configs/conditions.yaml (afford learn-conditions defaults).
 """
 
 from __future__ import annotations
-
-from afford.worlds.foraging import KIND  # noqa: E402
 
 import argparse
 import functools
@@ -35,17 +35,17 @@ from pathlib import Path
 
 import numpy as np
 
-from afford.conditions.learn import ConditionsConfig
-from afford.learn_conditions import run_learn_conditions
-from afford.config import load_config
-from afford.worlds.foraging.config import load_world
-from afford.policy import learner as learner_mod
-from afford.tasks import TrainConfig, load_task
-from afford.train_policy import run_train_policy
+from afford.learn_conditions import load_ga_config, run_learn_conditions
+from afford.policy.agent import Agent
+from afford.policy.splitter import Splitter
 from afford.simulate import run_simulate
+from afford.tasks import TaskConfig, load_task
+from afford.train_policy import run_train_policy
+from afford.worlds import load_world_config
 
 ROOT = Path(__file__).resolve().parent.parent
 WORLD = ROOT / "configs" / "world" / "foraging.yaml"
+EXPLORE = ROOT / "configs" / "tasks" / "explore.yaml"
 TASK = ROOT / "configs" / "tasks" / "forage.yaml"
 REPRESENTATIONS = ("acquired", "expert", "discretized:1", "discretized:10", "discretized:50",
                    "discretized:100")
@@ -53,9 +53,10 @@ REPRESENTATIONS = ("acquired", "expert", "discretized:1", "discretized:10", "dis
 
 def make_conditions(d: Path) -> Path:
     t0 = time.perf_counter()
-    world = load_world(WORLD)
-    run_simulate(world, d / "sim", experiences=2000, seed=12345, progress=False)
-    cfg = load_config(ConditionsConfig, ROOT / "configs" / "conditions.yaml")
+    world = load_world_config(WORLD)
+    run_simulate(world, load_task(EXPLORE), d / "sim", experiences=2000, seed=12345,
+                 progress=False)
+    cfg = load_ga_config(ROOT / "configs" / "conditions.yaml")
     out = run_learn_conditions(cfg, [d / "sim"], d / "conditions.yaml")
     print(f"conditions: 2000 random experiences + learn-conditions in "
           f"{time.perf_counter() - t0:.1f} s -> {out}")
@@ -64,7 +65,7 @@ def make_conditions(d: Path) -> Path:
 
 # -- (a) learning cost -----------------------------------------------------------------------
 class Timers:
-    """Exclusive wall time per Learner method (nested calls are charged to the outermost)."""
+    """Exclusive wall time per wrapped method (nested calls are charged to the outermost)."""
 
     def __init__(self) -> None:
         self.t: dict[str, float] = defaultdict(float)
@@ -85,27 +86,29 @@ class Timers:
         return inner
 
 
-def cost_run(world, task: TrainConfig, conditions: Path, n: int, d: Path) -> tuple:  # noqa: ANN001
+#: (class, method) -> column of the breakdown
+TIMED = {(Agent, "add"): "model update", (Agent, "plan"): "planning",
+         (Splitter, "search_split"): "split search", (Splitter, "refine_splits"): "split search",
+         (Agent, "label"): "labelling", (Agent, "act"): "acting"}
+
+
+def cost_run(world, task: TaskConfig, conditions: Path, n: int, d: Path) -> tuple:  # noqa: ANN001
     timers = Timers()
-    L = learner_mod.Learner
-    saved = {m: getattr(L, m) for m in ("add", "plan", "search_split", "refine_splits", "label",
-                                        "act")}
-    groups = {"add": "model update", "plan": "planning", "search_split": "split search",
-              "refine_splits": "split search", "label": "labelling", "act": "acting"}
+    saved = {(cls, m): getattr(cls, m) for cls, m in TIMED}
     try:
-        for m, fn in saved.items():
-            setattr(L, m, timers.wrap(groups[m], fn))
+        for (cls, m), fn in saved.items():
+            setattr(cls, m, timers.wrap(TIMED[(cls, m)], fn))
         res = run_train_policy(world, task, d, representation="acquired", conditions=conditions,
                                experiences=n, seed=0, progress=False, log_experiences=False)
     finally:
-        for m, fn in saved.items():
-            setattr(L, m, fn)
+        for (cls, m), fn in saved.items():
+            setattr(cls, m, fn)
     # label() is also called by the evaluator; charge only the learning share of it
     return res, dict(timers.t)
 
 
 def bench_cost(conditions: Path, sizes: list[int]) -> None:
-    world = load_world(WORLD)
+    world = load_world_config(WORLD)
     task = load_task(TASK).model_copy(deep=True)
     task.evaluation.every = 10**9
     task.evaluation.episodes = 5
@@ -128,15 +131,15 @@ def bench_cost(conditions: Path, sizes: list[int]) -> None:
             print(f"{n:>11} {sim:>10.3f} {learn:>12.3f} {learn / sim:>9.1%} {ms('model update')} "
                   f"{ms('planning')} {ms('split search')} {ms('labelling')} {ms('acting')} "
                   f"{len(res.splits):>6} {res.curve[-1].states_visited:>6}   (wall {wall:.1f} s)")
-    print("columns update..act: ms per experience inside Learner.add / plan / search_split + "
-          "refine_splits / label (incl. the evaluator's calls) / act; target learn/sim <= 10% "
-          "at 1,000")
+    print("columns update..act: ms per experience inside Agent.add / Agent.plan / "
+          "Splitter.search_split + refine_splits / Agent.label (incl. the evaluator's calls) / "
+          "Agent.act; target learn/sim <= 10% at 1,000")
 
 
 # -- (b) sample efficiency -------------------------------------------------------------------
 def _one(args: tuple[str, int, str, int]) -> tuple[str, int, list[tuple[int, float]], int, float]:
     rep, seed, conditions, n = args
-    world = load_world(WORLD)
+    world = load_world_config(WORLD)
     task = load_task(TASK)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as d:
