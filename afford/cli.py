@@ -1,23 +1,35 @@
 """The ``afford`` command line. Each command only parses options and calls one ``run_*`` function.
 
-Every command first checks its arguments and loads every config it needs (one-line errors, exit
-status 2), and only then creates its run folder, so a mistake leaves nothing on disk. The stages
-are imported inside the commands: ``afford --help`` imports neither numpy nor the world.
+Every command first checks its arguments (numbers in range, closed sets, output paths creatable
+and holding no other run) and loads every config it needs before anything is written. Outputs
+appear whole when a stage has finished, and replace an existing run or file only with
+``--force`` (:mod:`afford.runs`). Exit status: 2 and one line ``error: ...`` for a mistake
+(:class:`AffordError` or a usage error); 1 and one line for an ``OSError``; 130 on Ctrl-C, 143 on
+SIGTERM, after the unfinished output was removed. Only a bug prints a traceback. The stages are
+imported inside the commands: ``afford --help`` imports neither numpy nor the world.
 
 Options mean the same thing everywhere: ``--world`` a world config, ``--task`` a task config,
-``--ga`` the GA settings of learn-conditions, ``--seed`` a seed (>= 0), ``--out`` the output.
-A config option takes a file or the name of a shipped config (``afford config list``).
+``--ga`` the GA settings of learn-conditions, ``--seed`` a seed (>= 0), ``--out`` the output,
+``--force`` replace it. A config option takes a file or the name of a shipped config
+(``afford config list``).
+
+(Size: over 420 lines, as one function per command with its option declarations plus the error
+handling they share; split up, the one vocabulary of the options would be spread out.)
 """
 
 from __future__ import annotations
 
+import errno
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from functools import cache, wraps
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
+from typer.core import TyperGroup
 
 from afford import __version__
 from afford.errors import AffordError
@@ -26,9 +38,44 @@ if TYPE_CHECKING:
     from rich.console import Console
 
 HELP = "afford: learn what actions do, use it as a state space, learn tasks over it."
+
+
+def _print_error(message: str) -> None:
+    from rich.markup import escape
+
+    _err_console().print(f"[bold red]error:[/] {escape(' '.join(message.split()))}",
+                         highlight=False, soft_wrap=True)
+
+
+class _Group(TyperGroup):
+    """The command group, with usage errors (an unknown option or command, a value that is not
+    an integer, a missing argument) as one line ``error: ...`` and exit status 2."""
+
+    def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        import typer.core  # typer vendors click as typer._click (older ones use click)
+
+        exc = (getattr(typer.core, "_click", None) or __import__("click")).exceptions
+        try:
+            rv = super().main(*args, standalone_mode=False, **kwargs)
+        except exc.ClickException as e:
+            if type(e).__name__ == "NoArgsIsHelpError":  # bare `afford`: the help, as before
+                e.show()
+                sys.exit(e.exit_code)
+            ctx = getattr(e, "ctx", None)
+            hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+            _print_error(e.format_message() + hint)
+            sys.exit(2 if isinstance(e, exc.UsageError) else e.exit_code)
+        except exc.Abort:
+            _err_console().print("aborted", highlight=False)
+            sys.exit(1)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
 # Plain (click-style) help and usage errors: Rich's help formatter alone costs ~0.1 s of imports.
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  rich_markup_mode=None, help=HELP)
+app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
+                  pretty_exceptions_enable=False, rich_markup_mode=None, help=HELP)
 config_app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                          help="List the shipped configs or print one (to copy and edit).")
 app.add_typer(config_app, name="config")
@@ -37,6 +84,13 @@ F = TypeVar("F", bound=Callable[..., Any])
 #: The closed sets of the options, checked before anything is written.
 POLICIES = ("random", "expert")
 BACKENDS = ("local", "serial")
+
+#: Ranges of the numeric options (as the config models' bounds: afford.experiment).
+MAX_SEED = 2**63 - 1
+MAX_LOG_EXPERIENCES = 1_000_000  # simulate
+MAX_TASK_EXPERIENCES = 100_000  # train-policy
+MAX_SEEDS = 1000
+MAX_WORKERS = 256
 
 #: Shipped configs used when an option is not given (names for afford.resources.config_path).
 DEFAULT_WORLD = "world/foraging"
@@ -60,23 +114,51 @@ def _err_console() -> Console:
     return Console(stderr=True)
 
 
-def user_errors(fn: F) -> F:
-    """Turn user mistakes (AffordError) into a one-line message and exit status 2."""
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the process is (the stages clean up as for Ctrl-C)."""
 
-    @wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return fn(*args, **kwargs)
-        except AffordError as e:
-            _err_console().print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True,
-                                 markup=True)
-            raise typer.Exit(2) from None
-        except KeyboardInterrupt:
-            _err_console().print("interrupted; everything flushed so far is on disk",
-                                 highlight=False)
-            raise typer.Exit(130) from None
 
-    return wrapper  # type: ignore[return-value]
+def _on_sigterm(signum: int, frame: Any) -> None:
+    raise Terminated
+
+
+def user_errors(fn: F | None = None, *,
+                interrupted: str = "the unfinished output was removed") -> Any:
+    """Turn user mistakes (AffordError) into a one-line message and exit status 2, an OSError
+    into one line and status 1, Ctrl-C into status 130 and SIGTERM into 143 (one line each,
+    ``interrupted`` saying what is left on disk)."""
+
+    def decorate(fn: F) -> F:
+        @wraps(fn)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            old = None
+            if threading.current_thread() is threading.main_thread():
+                old = signal.signal(signal.SIGTERM, _on_sigterm)
+            try:
+                return fn(*args, **kwargs)
+            except AffordError as e:
+                _print_error(str(e))
+                raise typer.Exit(2) from None
+            except (KeyboardInterrupt, SystemExit) as e:  # SystemExit: the log writer's SIGTERM
+                term = isinstance(e, Terminated) or (isinstance(e, SystemExit) and e.code == 143)
+                if isinstance(e, SystemExit) and not term:
+                    raise
+                _err_console().print(f"{'terminated' if term else 'interrupted'}; {interrupted}",
+                                     highlight=False)
+                raise typer.Exit(143 if term else 130) from None
+            except OSError as e:
+                if e.errno == errno.EPIPE:
+                    raise
+                where = ": ".join(str(f) for f in (e.filename, e.filename2) if f is not None)
+                _print_error(f"{where}: {e.strerror}" if where and e.strerror else str(e))
+                raise typer.Exit(1) from None
+            finally:
+                if old is not None:
+                    signal.signal(signal.SIGTERM, old)
+
+        return wrapper  # type: ignore[return-value]
+
+    return decorate(fn) if fn is not None else decorate
 
 
 def _warnings_to_console() -> None:
@@ -98,9 +180,11 @@ def _choice(option: str, value: str, choices: tuple[str, ...]) -> str:
     return value
 
 
-def _at_least(option: str, value: int | None, low: int) -> None:
+def _at_least(option: str, value: int | None, low: int, high: int | None = None) -> None:
     if value is not None and value < low:
         raise AffordError(f"{option}: expected an integer >= {low}, got {value}")
+    if value is not None and high is not None and value > high:
+        raise AffordError(f"{option}: expected an integer <= {high}, got {value}")
 
 
 def _config(path: Path | None, default: str) -> Path:
@@ -115,18 +199,22 @@ def _config(path: Path | None, default: str) -> Path:
     return path
 
 
-def _out_dir(option: str, out: Path | None) -> None:
-    if out is not None and out.exists() and not out.is_dir():
-        raise AffordError(f"{option} {out}: expected a folder, got a file")
+def _path(option: str, raw: str | None) -> Path | None:
+    """An output path option (kept a string until here, so that '' is not taken for '.')."""
+    if raw is None:
+        return None
+    if not raw.strip():
+        raise AffordError(f"{option}: expected a path, got {raw!r}")
+    return Path(raw)
 
 
-def _new_run_dir(out: Path | None, prefix: str) -> Path:
-    """``out``, or a new folder in runs/ (created only now, after every check)."""
-    if out is not None:
-        return out
-    from afford.runs import new_run_dir
+def _run_dir(out: str | None, force: bool, prefix: str) -> Path:
+    """The run folder of ``--out``, or a new name in runs/ (checked; created by the stage)."""
+    from afford.runs import check_new_run_dir, new_run_path
 
-    return new_run_dir(prefix)
+    path = _path("--out", out) or new_run_path(prefix)
+    check_new_run_dir(path, force)
+    return path
 
 
 # ---------------------------------------------------------------------------------------------
@@ -135,8 +223,11 @@ def _new_run_dir(out: Path | None, prefix: str) -> Path:
 WorldOpt = Annotated[Path | None, typer.Option(
     "--world", metavar="PATH", help=f"world config (default: shipped {DEFAULT_WORLD})")]
 SeedOpt = Annotated[int, typer.Option("--seed", metavar="S", help="seed (>= 0)")]
-RunOutOpt = Annotated[Path | None, typer.Option(
-    "--out", metavar="DIR", help="run folder (default: a new folder in runs/)")]
+RunOutOpt = Annotated[str | None, typer.Option(
+    "--out", metavar="DIR", help="run folder (default: a new folder in runs/); it appears when "
+                                 "the run has finished")]
+ForceOpt = Annotated[bool, typer.Option(
+    "--force", help="replace an existing output (a run folder is replaced whole)")]
 
 
 def _version(value: bool) -> None:
@@ -160,16 +251,19 @@ def simulate(
     task: Annotated[Path | None, typer.Option(
         "--task", metavar="PATH",
         help=f"task config: episode rules (default: shipped {DEFAULT_EXPLORE_TASK})")] = None,
-    experiences: Annotated[int, typer.Option(metavar="N", help="number of experiences to log")] = 1000,
+    experiences: Annotated[int, typer.Option(
+        metavar="N", help=f"number of experiences to log, 1..{MAX_LOG_EXPERIENCES}")] = 1000,
     seed: SeedOpt = 0,
     policy: Annotated[str, typer.Option(metavar="|".join(POLICIES), help="exploration policy")] = "random",
     out: RunOutOpt = None,
+    force: ForceOpt = False,
 ) -> None:
     """Run exploration episodes and log every experience to DIR/experiences.mcap."""
     _choice("--policy", policy, POLICIES)
-    _at_least("--experiences", experiences, 1)
-    _at_least("--seed", seed, 0)
-    _out_dir("--out", out)
+    _at_least("--experiences", experiences, 1, MAX_LOG_EXPERIENCES)
+    _at_least("--seed", seed, 0, MAX_SEED)
+    run_dir = _run_dir(out, force, "simulate")
+    _warnings_to_console()
     from afford.tasks import load_task
     from afford.worlds import kind_of, load_world_config
 
@@ -177,9 +271,8 @@ def simulate(
     task_cfg = load_task(_config(task, DEFAULT_EXPLORE_TASK), kind_of(world_cfg))
     from afford.simulate import outcome_table, run_simulate
 
-    run_dir = _new_run_dir(out, "simulate")
     summary = run_simulate(world_cfg, task_cfg, run_dir, experiences=experiences, seed=seed,
-                           policy=policy, console=_console())
+                           policy=policy, console=_console(), force=force)
     _console().print(outcome_table(summary))
 
 
@@ -190,25 +283,30 @@ def learn_conditions(
                                                help="experience logs or run folders")],
     ga: Annotated[Path | None, typer.Option(
         "--ga", metavar="PATH", help=f"GA settings (default: shipped {DEFAULT_GA})")] = None,
-    out: Annotated[Path | None, typer.Option(
+    out: Annotated[str | None, typer.Option(
         metavar="FILE", help="output conditions.yaml (default: next to the first log)")] = None,
-    seed: Annotated[int | None, typer.Option(metavar="S", help="GA seed, >= 0 (default: from --ga)")] = None,
+    seed: Annotated[int | None, typer.Option(
+        metavar="S", help="GA seed, >= 0 (default: from --ga)")] = None,
     convergence: Annotated[bool, typer.Option(
         "--convergence", help="also write convergence.csv/png (Figure 1)")] = False,
+    salvage: Annotated[bool, typer.Option(
+        "--salvage", help="learn from what is intact in damaged or truncated logs (e.g. of a "
+                          "killed run), with a warning")] = False,
+    force: Annotated[bool, typer.Option(
+        "--force", help="replace an existing conditions file (and the files beside it)")] = False,
 ) -> None:
     """Learn outcome predictors and indicators (affordances and goals) from experience logs."""
-    _at_least("--seed", seed, 0)
-    if out is not None and out.is_dir():
-        raise AffordError(f"--out {out}: expected a file name, got a folder")
+    _at_least("--seed", seed, 0, MAX_SEED)
     _warnings_to_console()
-    from afford.learn_conditions import load_ga_config, run_learn_conditions
+    from afford.learn_conditions import check_out, load_ga_config, run_learn_conditions
     from afford.logs import resolve_log_path
 
     cfg = load_ga_config(_config(ga, DEFAULT_GA))
     resolved = [resolve_log_path(p) for p in logs]
-    if out is None:
-        out = resolved[0].parent / "conditions.yaml"
-    run_learn_conditions(cfg, logs, out, seed=seed, convergence=convergence, console=_console())
+    out_path = _path("--out", out) or resolved[0].parent / "conditions.yaml"
+    check_out(out_path, force)
+    run_learn_conditions(cfg, logs, out_path, seed=seed, convergence=convergence,
+                         console=_console(), salvage=salvage, force=force)
 
 
 @app.command("train-policy")
@@ -224,14 +322,16 @@ def train_policy(
         help="internal state space: acquired, or one of the world's own "
              "(foraging: expert, discretized:N with N the bin size in mm)")] = "acquired",
     experiences: Annotated[int | None, typer.Option(
-        metavar="N", help="task experiences (default: from the task config)")] = None,
+        metavar="N", help=f"task experiences, 1..{MAX_TASK_EXPERIENCES} "
+                          f"(default: from the task config)")] = None,
     seed: SeedOpt = 0,
     out: RunOutOpt = None,
+    force: ForceOpt = False,
 ) -> None:
     """Learn a task policy online over an internal state space, splitting states where needed."""
-    _at_least("--experiences", experiences, 1)
-    _at_least("--seed", seed, 0)
-    _out_dir("--out", out)
+    _at_least("--experiences", experiences, 1, MAX_TASK_EXPERIENCES)
+    _at_least("--seed", seed, 0, MAX_SEED)
+    run_dir = _run_dir(out, force, "train")
     _warnings_to_console()
     from afford.tasks import load_task
     from afford.worlds import kind_of, load_world_config
@@ -241,43 +341,53 @@ def train_policy(
     from afford.train_policy import check_representation, run_train_policy
 
     check_representation(representation, world_cfg, conditions)
-    run_dir = _new_run_dir(out, "train")
     run_train_policy(world_cfg, task_cfg, run_dir, representation=representation,
                      conditions=conditions, experiences=experiences, seed=seed,
-                     console=_console())
+                     console=_console(), force=force)
 
 
 @app.command()
 @user_errors
 def replay(
     run: Annotated[Path, typer.Argument(help="run folder or experience log")],
-    out: Annotated[Path | None, typer.Option(
+    out: Annotated[str | None, typer.Option(
         metavar="FILE", help="output .rrd (default: RUN/replay.rrd)")] = None,
     spawn: Annotated[bool, typer.Option("--spawn", help="also start a Rerun viewer")] = False,
     connect: Annotated[str | None, typer.Option(
         metavar="URL", help="also stream to a running viewer at URL")] = None,
     episodes: Annotated[str | None, typer.Option(
         metavar="SPEC", help="episodes to include, e.g. '0-4,7'")] = None,
+    force: Annotated[bool, typer.Option("--force", help="replace an existing .rrd")] = False,
 ) -> None:
     """Write a Rerun recording of a run: world, trajectories, state graph, learning curves."""
+    for option, value in (("--episodes", episodes), ("--connect", connect)):
+        if value is not None and not value.strip():  # '' would mean "all" / the default viewer
+            raise AffordError(f"{option}: expected a value, got {value!r}")
+    if out is not None and out.rstrip().endswith(("/", "\\")):
+        raise AffordError(f"--out {out}: expected a .rrd file name, got a folder name")
     _warnings_to_console()
     from afford.replay import run_replay
 
-    run_replay(run, out=out, spawn=spawn, connect=connect, episodes=episodes, console=_console())
+    # run_replay checks --episodes, --connect and --out (a .rrd that can be created; an
+    # existing one only with --force) before it reads the run or writes anything
+    run_replay(run, out=_path("--out", out), spawn=spawn, connect=connect, episodes=episodes,
+               console=_console(), force=force)
 
 
 @app.command()
-@user_errors
+@user_errors(interrupted="finished jobs are kept; re-run with the same --out to resume")
 def experiment(
     config: Annotated[Path | None, typer.Argument(
         metavar="CONFIG", help=f"experiment config (default: shipped {DEFAULT_EXPERIMENT})",
         show_default=False)] = None,
     workers: Annotated[int | None, typer.Option(
-        metavar="N", help="worker processes, >= 1 (default: all cores)")] = None,
+        metavar="N", help=f"worker processes, 1..{MAX_WORKERS} (default: all cores)")] = None,
     seeds: Annotated[int | None, typer.Option(
-        metavar="K", help="seeds per representation, >= 1 (default: from the config)")] = None,
-    out: Annotated[Path | None, typer.Option(
-        metavar="DIR", help="experiment folder (default: a new folder in runs/)")] = None,
+        metavar="K", help=f"seeds per representation, 1..{MAX_SEEDS} "
+                          f"(default: from the config)")] = None,
+    out: Annotated[str | None, typer.Option(
+        metavar="DIR", help="experiment folder (default: a new folder in runs/); an existing "
+                            "one is resumed")] = None,
     full: Annotated[bool, typer.Option(
         "--full", help="use the config's 'full' sizes (longer runs)")] = False,
     backend: Annotated[str, typer.Option(
@@ -285,14 +395,16 @@ def experiment(
 ) -> None:
     """The paper's comparison: all representations x seeds, figures and a summary table."""
     _choice("--backend", backend, BACKENDS)
-    _at_least("--workers", workers, 1)
-    _at_least("--seeds", seeds, 1)
-    _out_dir("--out", out)
+    _at_least("--workers", workers, 1, MAX_WORKERS)
+    _at_least("--seeds", seeds, 1, MAX_SEEDS)
+    from afford.runs import check_resumable_dir, new_run_path
+
+    run_dir = _path("--out", out) or new_run_path("experiment")
+    check_resumable_dir(run_dir, "experiment.yaml")
     _warnings_to_console()
     from afford.experiment import load_experiment, run_experiment
 
     cfg = load_experiment(_config(config, DEFAULT_EXPERIMENT))
-    run_dir = _new_run_dir(out, "experiment")
     run_experiment(cfg, run_dir, workers=workers, seeds=seeds, full=full, console=_console(),
                    backend=backend)
 

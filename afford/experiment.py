@@ -20,7 +20,7 @@ index (``results.json`` / ``results.csv``, see :mod:`afford.report`) and then
 :func:`afford.report.run_report` makes the figures (PNG + the CSV behind each) and
 ``summary.md`` / ``summary.csv`` from the folder alone (``afford report DIR`` does the same).
 
-(Over 400 lines: the config models, the planning, :func:`run_job` / ``_run`` and the sweep
+Size: over 400 lines (the config models, the planning, :func:`run_job` / ``_run`` and the sweep
 loop share the job parameters' layout, so they stay together; the backends, job markers,
 report, tables and figures are in their own modules.)
 
@@ -46,12 +46,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from afford.backends import Backend, LocalProcessBackend, SerialBackend, make_backend
-from afford.config import StrictModel, dump_config, load_yaml, validate
+from afford.config import StrictModel, dump_config, key_error, load_yaml, validate
 from afford.errors import AffordError, ConfigError
 from afford.io import write_yaml
 from afford.jobs import DONE, Job, JobResult, is_done, mark_done, portable_params
@@ -64,17 +64,30 @@ from afford.report import (
     write_results_index,
 )
 from afford.resources import config_dir, config_path
+from afford.runs import check_resumable_dir
 from afford.summary import ExpectedSplit
 
 
 # ---------------------------------------------------------------------------------------------
 # Config
 # ---------------------------------------------------------------------------------------------
+#: Bounds of the experiment's sizes: exploration / sparse logs (shipped 2000, --full 5000),
+#: task experiences per run (shipped 300-1000; as a task's learning.experiences), seeds per
+#: (task, representation) (shipped 5, --full 10), and the jobs of one sweep (shipped 90).
+MAX_LOG_EXPERIENCES = 1_000_000
+MAX_TASK_EXPERIENCES = 100_000
+MAX_SEEDS = 1000
+MAX_SEED = 2**63 - 1
+MAX_JOBS = 100_000
+
+
 class ExplorationConfig(StrictModel):
     """The exploration ``simulate`` run the conditions are learned from."""
 
-    experiences: int = Field(2000, ge=1, description="experiences of the exploration run")
-    seed: int = Field(0, ge=0, description="seed of layouts and the random policy")
+    experiences: int = Field(2000, ge=1, le=MAX_LOG_EXPERIENCES,
+                             description="experiences of the exploration run; [1, 1000000]")
+    seed: int = Field(0, ge=0, le=MAX_SEED,
+                      description="seed of layouts and the random policy; [0, 2^63 - 1]")
     policy: Literal["random", "expert"] = "random"
     task: Path = Field(default_factory=lambda: config_path("tasks/explore"),
                        description="the exploration task (episode rules of exploration runs)")
@@ -85,18 +98,22 @@ class Figure1Config(StrictModel):
 
     enabled: bool = True
     world: Path = Field(default_factory=lambda: config_path("world/sparse"))
-    experiences: int = Field(2000, ge=1)
-    seed: int = Field(0, ge=0)
+    experiences: int = Field(2000, ge=1, le=MAX_LOG_EXPERIENCES,
+                             description="experiences of the sparse run; [1, 1000000]")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="[0, 2^63 - 1]")
 
 
 class FullConfig(StrictModel):
     """Bigger sizes used with ``--full``; ``null`` keeps the default value."""
 
-    seeds: int | None = Field(None, ge=1)
-    experiences: int | None = Field(None, ge=1, description="at least this many task experiences "
-                                                          "per run (a task asking for more keeps its own)")
-    exploration_experiences: int | None = Field(None, ge=1)
-    figure1_experiences: int | None = Field(None, ge=1)
+    seeds: int | None = Field(None, ge=1, le=MAX_SEEDS, description="[1, 1000]")
+    experiences: int | None = Field(None, ge=1, le=MAX_TASK_EXPERIENCES,
+                                    description="at least this many task experiences per run (a "
+                                                "task asking for more keeps its own); [1, 100000]")
+    exploration_experiences: int | None = Field(None, ge=1, le=MAX_LOG_EXPERIENCES,
+                                                description="[1, 1000000]")
+    figure1_experiences: int | None = Field(None, ge=1, le=MAX_LOG_EXPERIENCES,
+                                            description="[1, 1000000]")
 
 
 class ExperimentConfig(StrictModel):
@@ -108,17 +125,32 @@ class ExperimentConfig(StrictModel):
     exploration: ExplorationConfig = Field(default_factory=ExplorationConfig)
     figure1: Figure1Config = Field(default_factory=Figure1Config)
     tasks: list[Path] = Field(default_factory=lambda: [config_path("tasks/forage")],
-                              min_length=1)
+                              min_length=1, max_length=100)
     reference: dict[str, str] = Field(default_factory=lambda: {"forage": "expert"})
     expected_splits: dict[str, ExpectedSplit] = Field(
         default_factory=dict, description="per task name: the split it is built to need")
     representations: list[str] = Field(
         default_factory=lambda: ["acquired", "expert", "discretized:1", "discretized:10",
-                                 "discretized:50", "discretized:100"], min_length=1)
-    seeds: int = Field(5, ge=1)
-    seed_base: int = Field(0, ge=0)
-    experiences: int | None = Field(None, ge=1)
+                                 "discretized:50", "discretized:100"], min_length=1,
+        max_length=100)
+    seeds: int = Field(5, ge=1, le=MAX_SEEDS, description="seeds per (task, representation); "
+                                                         "[1, 1000]")
+    seed_base: int = Field(0, ge=0, le=MAX_SEED - MAX_SEEDS,
+                           description="first seed; [0, 2^63 - 1001] so every seed is a 63-bit int")
+    experiences: int | None = Field(None, ge=1, le=MAX_TASK_EXPERIENCES,
+                                    description="task experiences per train run (null: the "
+                                                "task's); [1, 100000]")
     full: FullConfig = Field(default_factory=FullConfig)
+
+    @model_validator(mode="after")
+    def _jobs(self) -> ExperimentConfig:
+        seeds = max(self.seeds, self.full.seeds or 0)
+        jobs = len(self.tasks) * len(self.representations) * seeds
+        if jobs > MAX_JOBS:
+            raise key_error("seeds", f"tasks x representations x seeds must be <= {MAX_JOBS} "
+                                     f"train jobs, got {len(self.tasks)} x "
+                                     f"{len(self.representations)} x {seeds}")
+        return self
 
     @field_validator("representations")
     @classmethod
@@ -235,7 +267,8 @@ def _run(job: Job) -> dict[str, Any]:
     run_dir = job.path
     if run_dir.exists():  # an unfinished earlier attempt: start from scratch
         shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True)
+    if job.kind == "conditions":  # simulate and train stage their folder: it appears finished
+        run_dir.mkdir(parents=True)
     quiet = Console(file=io.StringIO())
     if job.kind == "simulate":
         from afford.simulate import run_simulate
@@ -407,6 +440,7 @@ def run_experiment(cfg: ExperimentConfig, run_dir: Path, workers: int | None = N
         own_backend = True
     else:
         be, own_backend = backend, False
+    check_resumable_dir(run_dir, "experiment.yaml")  # new, empty, or an experiment to resume
     run_dir.mkdir(parents=True, exist_ok=True)
     # the index exists only while it describes the folder: from here until every job is done
     # it does not

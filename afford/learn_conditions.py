@@ -8,6 +8,12 @@ Reads the logs (all of one world kind), learns every skill's outcome predictor a
 - ``conditions_config.yaml``: the resolved GA config;
 - with ``--convergence``: ``convergence.csv`` / ``convergence.png`` (Figure 1).
 
+For another output name than ``conditions.yaml``, say ``c2.yaml``, the side files are named
+after it (``c2_config.yaml``, ``c2_convergence.csv/png``), so two outputs in one folder never
+share one (:func:`side_files`). The files are written to a temporary folder and moved into place
+at the end, ``conditions.yaml`` last (:func:`afford.runs.staged_files`); an existing output is
+replaced only with ``force`` (then its stale side files go too).
+
 :func:`load_conditions` reads a ``conditions.yaml`` back for ``train-policy``.
 """
 
@@ -31,11 +37,12 @@ from afford.conditions.learn import (
     ConditionsConfig,
     ConditionsFileError,
     condition_names,
-    convergence,
-    learn_conditions,
+    convergence_from_features,
+    learn_conditions_from_features,
 )
+from afford.conditions.stream import SkillFeatures
 from afford.config import dump_config, load_config, load_yaml
-from afford.errors import AffordError, ConfigError
+from afford.errors import AffordError, ConfigError, LogError
 from afford.io import write_text, write_yaml
 from afford.types import Experience
 
@@ -119,43 +126,118 @@ def conditions_table(conds: Conditions) -> Table:
     return t
 
 
-def read_experiences(logs: Sequence[Path]) -> tuple[str, list[Experience], list[dict[str, Any]]]:
-    """Experiences of every log (one world kind) and the source records of conditions.yaml."""
-    from afford.logs import read_log, resolve_log_path
+def read_experiences(logs: Sequence[Path], policy: str = "strict"
+                     ) -> tuple[str, list[Experience], list[dict[str, Any]]]:
+    """Experiences of every log (one world kind) and the source records of conditions.yaml.
+
+    Holds every experience in memory; :func:`read_features` is what learning uses."""
+    out: list[Experience] = []
+    world, _, sources = _read(logs, policy, out.append)
+    return world, out, sources
+
+
+def read_features(logs: Sequence[Path], policy: str = "strict"
+                  ) -> tuple[str, SkillFeatures, list[dict[str, Any]]]:
+    """Stream every log (one world kind) into per-skill feature rows, keeping no experience
+    (memory: the feature rows, about ``dim`` floats per experience), and the source records.
+
+    ``policy`` is the log reader's: ``strict`` (any loss is an error) or ``salvage``."""
+    features: list[SkillFeatures] = []
+
+    def add(e: Experience) -> None:
+        features[0].add(e)
+
+    def start(kind: Any) -> None:
+        features.append(SkillFeatures(kind.skills, kind.language))
+
+    world, n, sources = _read(logs, policy, add, start)
+    return world, features[0], sources
+
+
+def _read(logs: Sequence[Path], policy: str, add: Any, start: Any = None
+          ) -> tuple[str, int, list[dict[str, Any]]]:
+    from afford.logs import TOPIC_EXPERIENCE, open_log, resolve_log_path
+    from afford.worlds import get_kind
 
     if not logs:
         raise AffordError("learn-conditions: expected at least one experience log")
     world: str | None = None
-    experiences: list[Experience] = []
+    total = 0
     sources: list[dict[str, Any]] = []
     for lp in logs:
         path = resolve_log_path(lp)
-        log = read_log(path)
-        if world is not None and log.world != world:
-            raise AffordError(f"{path}: a log of world {log.world!r}, but {logs[0]} is of "
-                              f"world {world!r}; expected logs of one world")
-        world = log.world
-        experiences.extend(log.experiences)
-        sources.append({"path": str(path), "sha256": _sha256(path),
-                        "experiences": len(log.experiences), "truncated": bool(log.truncated)})
-    if not experiences:
+        n = 0
+        try:
+            with open_log(path, policy=policy, topics=(TOPIC_EXPERIENCE,)) as log:
+                if world is not None and log.world != world:
+                    raise AffordError(f"{path}: a log of world {log.world!r}, but {logs[0]} is "
+                                      f"of world {world!r}; expected logs of one world")
+                if world is None:
+                    try:
+                        kind = get_kind(log.world)
+                    except AffordError as e:
+                        raise LogError(f"{path}: {e}") from None
+                    if start is not None:
+                        start(kind)
+                world = log.world
+                for e in log.experiences():
+                    add(e)
+                    n += 1
+                problems = [f"{p}; {log.tally()}" for p in log.problems]
+                truncated = bool(log.truncated)
+        except LogError as e:
+            if getattr(e, "loss", False):  # strict reading lost something salvage would read
+                raise LogError(f"{e}; learn from what is intact with --salvage") from None
+            raise
+        src: dict[str, Any] = {"path": str(path), "sha256": _sha256(path), "experiences": n,
+                               "truncated": truncated}
+        if problems:
+            src["skipped"] = problems
+        sources.append(src)
+        total += n
+    if not total:
         raise AffordError(f"{logs[0]}: no experiences to learn from")
     assert world is not None
-    return world, experiences, sources
+    return world, total, sources
+
+
+def side_files(out: Path) -> tuple[Path, Path, Path]:
+    """The files written beside ``out``: its resolved GA config and Figure 1's CSV and PNG
+    (``conditions_config.yaml``, ``convergence.csv/png`` for ``conditions.yaml``; else
+    ``STEM_config.yaml``, ``STEM_convergence.csv/png``)."""
+    out = Path(out)
+    conv = "convergence" if out.stem == "conditions" else f"{out.stem}_convergence"
+    return (out.parent / f"{out.stem}_config.yaml", out.parent / f"{conv}.csv",
+            out.parent / f"{conv}.png")
+
+
+def check_out(out: Path, force: bool = False) -> None:
+    """One-line error unless ``out`` and its side files may be written: creatable, and none of
+    them there yet unless ``force`` (:func:`afford.runs.check_new_files`)."""
+    from afford.runs import check_new_files
+
+    check_new_files(Path(out), side_files(Path(out)), force=force)
 
 
 def run_learn_conditions(config: ConditionsConfig, logs: list[Path], out: Path,
                          seed: int | None = None, convergence: bool = False,
-                         console: Console | None = None, progress: bool = True) -> Path:
+                         console: Console | None = None, progress: bool = True,
+                         salvage: bool = False, force: bool = False) -> Path:
     """``afford learn-conditions``: logs -> conditions.yaml (+ conditions_config.yaml,
-    convergence.csv / convergence.png with ``convergence=True``)."""
+    convergence.csv / convergence.png with ``convergence=True``).
+
+    Logs are read strictly (any damage, truncation or invalid record is a one-line error)
+    unless ``salvage``: then what is intact is learned from, and what was skipped is warned
+    about and listed under the source's ``skipped`` in conditions.yaml."""
     from afford.worlds import get_kind
 
     if seed is not None:
         if seed < 0:
             raise AffordError(f"--seed: expected >= 0, got {seed}")
         config = config.model_copy(update={"seed": int(seed)})
-    world, experiences, sources = read_experiences(logs)
+    out = Path(out)
+    check_out(out, force)  # before the long part (checked again when the files move in)
+    world, features, sources = read_features(logs, "salvage" if salvage else "strict")
     kind = get_kind(world)
     names = condition_names(kind.skills)
     out = Path(out)
@@ -165,32 +247,34 @@ def run_learn_conditions(config: ConditionsConfig, logs: list[Path], out: Path,
                     disable=quiet, transient=True)
     with prog:
         bar = prog.add_task("conditions", total=len(names))
-        conds = learn_conditions(experiences, config, np.random.default_rng(config.seed),
-                                 kind.skills, kind.language, world=kind.name,
-                                 progress=lambda name: prog.update(bar, advance=1,
-                                                                   description=name))
+        conds = learn_conditions_from_features(
+            features, config, np.random.default_rng(config.seed), world=kind.name,
+            progress=lambda name: prog.update(bar, advance=1, description=name))
         conds.seed = config.seed
         conds.sources = sources
         rows = None
         if convergence:
             cbar = prog.add_task("convergence (Figure 1)", total=len(names))
-            rows = _convergence_rows(experiences, config, kind,
-                                     lambda name: prog.update(cbar, advance=1))
-    save_conditions(conds, out)
-    write_yaml(out.parent / "conditions_config.yaml", dump_config(config),
-               header="# resolved config of afford learn-conditions")
-    if console is not None:
-        console.print(conditions_table(conds))
-        console.print(f"wrote {out}")
-    if rows is not None:
-        _write_convergence(rows, out.parent / "convergence.csv", out.parent / "convergence.png")
-        if console is not None:
-            console.print(f"wrote {out.parent / 'convergence.csv'} and "
-                          f"{out.parent / 'convergence.png'}")
+            rows = convergence_from_features(features, config,
+                                             np.random.default_rng(config.seed),
+                                             progress=lambda name: prog.update(cbar, advance=1))
+    _write_outputs(conds, config, rows, out, force, console)
     return out
 
 
-def _convergence_rows(experiences: Sequence[Experience], config: ConditionsConfig, kind: Any,
-                      progress: Any = None) -> list[dict[str, Any]]:
-    return convergence(experiences, config, np.random.default_rng(config.seed), kind.skills,
-                       kind.language, progress=progress)
+def _write_outputs(conds: Conditions, config: ConditionsConfig, rows: Any, out: Path,
+                   force: bool, console: Console | None) -> None:
+    """conditions.yaml, its config and (``rows``) Figure 1, moved in together at the end."""
+    from afford.runs import staged_files
+
+    cfg_file, csv_file, png_file = side_files(out)
+    with staged_files(out, (cfg_file, csv_file, png_file), force=force) as tmp:
+        save_conditions(conds, tmp / out.name)
+        write_yaml(tmp / cfg_file.name, dump_config(config),
+                   header="# resolved config of afford learn-conditions")
+        if rows is not None:
+            _write_convergence(rows, tmp / csv_file.name, tmp / png_file.name)
+    if console is not None:
+        console.print(conditions_table(conds))
+        console.print(f"wrote {out} and {cfg_file.name}"
+                      + (f", {csv_file.name} and {png_file.name}" if rows is not None else ""))

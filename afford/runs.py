@@ -3,11 +3,33 @@
 A *run folder* holds one stage's outputs and the resolved ``config.yaml`` it ran with. Seeds are
 never global: every stochastic part gets its own :class:`numpy.random.Generator` derived from
 the run seed (``episode_rng`` for layouts, ``stream_rng`` for a named stream such as a policy).
+
+Outputs appear whole or not at all. A stage writes its run folder ``DIR`` as a hidden sibling
+``.DIR.tmp-XXXXXXXX`` (:func:`staged_run_dir`) that is renamed to ``DIR`` when the stage has
+finished; an error or an interrupt (Ctrl-C, SIGTERM through the CLI) removes it, so a folder
+named ``DIR`` always holds a finished run. Only a hard kill (SIGKILL, power loss) leaves the
+temporary folder behind: its ``experiences.mcap`` is crash-safe (flushed in chunks) and can be
+salvaged, e.g. ``afford learn-conditions --salvage .DIR.tmp-XXXXXXXX`` or ``afford replay`` on
+it; a later run into the same folder warns about it. Files that sit next to other outputs
+(``conditions.yaml`` and its side files, ``replay.rrd``) are written to a temporary folder and
+moved into place at the end (:func:`staged_files`), the main file last.
+
+An existing output is never mixed with a new one: writing into a folder that already holds a
+run, or over an existing output file, is refused unless ``force`` (``--force``) is given, and
+then the old run is replaced whole (:func:`check_new_run_dir`, :func:`check_new_files`). A
+folder that is not empty but holds no run is never replaced.
 """
 
 from __future__ import annotations
 
+import glob
+import os
+import shutil
+import tempfile
 import time
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +41,25 @@ from afford.errors import AffordError
 #: every result of that stage).
 POLICY_STREAM = 2**31 - 1  # the exploration policy of ``afford simulate``
 LEARNER_STREAM = 7  # the learner of ``afford train-policy`` (exploration and split search)
+
+
+#: Files that make a folder a run folder (the outputs of every stage, an experiment's config);
+#: the first one found is named when writing into the folder is refused.
+RUN_FILES = ("experiences.mcap", "config.yaml", "conditions.yaml", "learning_curve.csv",
+             "policy.yaml", "state_space.json", "done.json", "replay.rrd", "experiment.yaml")
+#: Longest output name accepted, in bytes (the temporary names add about 20).
+MAX_NAME = 200
+
+
+def new_run_path(prefix: str, root: Path | str = "runs") -> Path:
+    """An unused name ``runs/<prefix>-<timestamp>[-k]`` (not created: a staged run creates it)."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    root = Path(root)
+    for k in range(1000):
+        d = root / (f"{prefix}-{stamp}" + (f"-{k}" if k else ""))
+        if not d.exists() and not _leftovers(d):
+            return d
+    raise AffordError(f"{root}: could not find a name for a new run folder")
 
 
 def new_run_dir(prefix: str, root: Path | str = "runs") -> Path:
@@ -55,3 +96,222 @@ def run_metadata(kind: str, seed: int, world: str, resolved_yaml: str,
     info: dict[str, Any] = {"schema_version": SCHEMA_VERSION, "afford_version": __version__,
                             "kind": kind, "seed": str(seed), "world": world, **extra}
     return {"afford": {k: str(v) for k, v in info.items()}, "config": {"yaml": resolved_yaml}}
+
+
+# ---------------------------------------------------------------------------------------------
+# Checking output paths, and writing outputs whole (see the module docstring)
+# ---------------------------------------------------------------------------------------------
+def holds_run(folder: Path) -> str | None:
+    """The first of :data:`RUN_FILES` in ``folder``, or None."""
+    return next((name for name in RUN_FILES if (folder / name).exists()), None)
+
+
+def check_creatable(path: Path, option: str = "--out") -> None:
+    """One-line error unless ``path`` can be created: a name of sensible length, no file where
+    a folder above it should be, and the nearest existing folder above it writable."""
+    path = Path(path)
+    if len(os.fsencode(path.name)) > MAX_NAME:
+        raise AffordError(f"{option} {path}: expected a name of at most {MAX_NAME} bytes")
+    above = path.parent
+    while not above.exists() and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        raise AffordError(f"{option} {path}: cannot create it: {above} is a file, not a folder")
+    if not os.access(above, os.W_OK | os.X_OK):
+        raise AffordError(f"{option} {path}: cannot create it: {above} is not writable")
+
+
+def check_new_run_dir(path: Path, force: bool = False, option: str = "--out") -> None:
+    """One-line error unless ``path`` may become a run folder: a new name or an empty folder,
+    or, with ``force``, a folder holding a run (to be replaced whole). Never the current folder
+    or one above it, nor a non-empty folder that holds no run."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise AffordError(f"{option} {path}: expected a folder, got a file")
+    check_creatable(path, option)
+    here, full = Path.cwd().resolve(), path.resolve()
+    if full == here or full in here.parents:
+        raise AffordError(f"{option} {path}: expected a new folder, not the current folder or "
+                          f"one above it")
+    if path.is_dir() and any(path.iterdir()):
+        marker = holds_run(path)
+        if marker is None:
+            raise AffordError(f"{path}: not empty and holds no run; expected a new or empty "
+                              f"folder")
+        if not force:
+            raise AffordError(f"{path}: already holds a run ({marker}); use --force to replace "
+                              f"it")
+
+
+def check_resumable_dir(path: Path, marker: str, option: str = "--out") -> None:
+    """One-line error unless ``path`` may hold a resumable run (``afford experiment``): a new
+    name, an empty folder, or a folder holding ``marker`` (the run to resume)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise AffordError(f"{option} {path}: expected a folder, got a file")
+    check_creatable(path, option)
+    if path.is_dir() and any(path.iterdir()) and not (path / marker).is_file():
+        raise AffordError(f"{path}: not empty and holds no {marker}; expected a new or empty "
+                          f"folder, or one to resume")
+
+
+def check_new_files(main: Path, others: Sequence[Path] = (), force: bool = False,
+                    option: str = "--out") -> None:
+    """One-line error unless the output file ``main`` and its side files ``others`` (in the
+    same folder) may be written: no folder in their place, creatable, and, unless ``force``,
+    none of them there yet."""
+    main = Path(main)
+    if main.is_dir():
+        raise AffordError(f"{option} {main}: expected a file name, got a folder")
+    for p in others:
+        if p.is_dir():
+            raise AffordError(f"{p}: a folder where {main.name} keeps a file beside it")
+    check_creatable(main, option)
+    if not force:
+        for p in (main, *others):
+            if p.exists() or p.is_symlink():
+                raise AffordError(f"{p}: already exists; use --force to replace it")
+
+
+def _leftovers(final: Path) -> list[Path]:
+    return sorted(final.parent.glob(f".{glob.escape(final.name)}.tmp-*"))
+
+
+def _make_parents(folder: Path) -> list[Path]:
+    """Create ``folder`` and the folders above it; return the ones created, deepest first."""
+    missing = []
+    d = folder
+    while not d.exists() and d != d.parent:
+        missing.append(d)
+        d = d.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise AffordError(f"{folder}: cannot create the folder ({e.strerror})") from None
+    return missing
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    for d in folders:
+        try:
+            d.rmdir()
+        except OSError:
+            return
+
+
+def _mkdtemp(final: Path, made: list[Path]) -> Path:
+    for attempt in range(3):
+        try:
+            tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=final.parent))
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o777 & ~umask)  # an ordinary folder once it is renamed
+            return tmp
+        except FileNotFoundError:  # a failing sibling removed the (then empty) parent: again
+            if attempt < 2:
+                final.parent.mkdir(parents=True, exist_ok=True)
+                continue
+            raise
+        except OSError as e:
+            _remove_empty(made)
+            raise AffordError(f"{final.parent}: cannot create a folder there ({e.strerror})"
+                              ) from None
+    raise AssertionError("unreachable")
+
+
+@contextmanager
+def staged_run_dir(final: Path | str, force: bool = False,
+                   option: str = "--out") -> Iterator[Path]:
+    """``with staged_run_dir(DIR, force) as tmp:`` write the run into ``tmp``.
+
+    ``tmp`` is a new sibling ``.DIR.tmp-XXXXXXXX``. When the block ends normally it is renamed
+    to ``DIR`` (over an empty ``DIR``; over a run in ``DIR`` only with ``force``: the old run
+    is moved aside, the new one renamed in, the old one deleted). When the block raises (any
+    exception, KeyboardInterrupt) ``tmp`` is deleted, with any folders above ``DIR`` that were
+    created for it. Checked first with :func:`check_new_run_dir` (one-line errors). A killed
+    process leaves ``tmp``: a later run into ``DIR`` warns that its log can be salvaged.
+    """
+    final = Path(final)
+    if final.is_symlink():
+        final = final.resolve()
+    check_new_run_dir(final, force, option)
+    for old in _leftovers(final):
+        warnings.warn(f"{old}: left by a killed run into {final} (or one still running); "
+                      f"salvage its experiences.mcap (afford learn-conditions --salvage or "
+                      f"afford replay read it) or delete the folder", stacklevel=3)
+    made = _make_parents(final.parent)
+    tmp = _mkdtemp(final, made)
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        _remove_empty(made)
+        raise
+    _move_dir_into_place(tmp, final, force)
+
+
+def _move_dir_into_place(tmp: Path, final: Path, force: bool) -> None:
+    """Rename the finished run ``tmp`` to ``final``; on failure keep it and say where it is."""
+    kept = f"; the finished run is kept in {tmp}"
+    try:
+        if final.is_dir() and any(final.iterdir()):
+            marker = holds_run(final)
+            if marker is None or not force:
+                raise AffordError(f"{final}: filled by something else while this run was "
+                                  f"written{kept}")
+            aside = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
+            os.rename(final, aside / final.name)
+            try:
+                os.rename(tmp, final)
+            except OSError:
+                os.rename(aside / final.name, final)
+                raise
+            shutil.rmtree(aside, ignore_errors=True)
+            return
+        try:
+            os.rename(tmp, final)  # atomic, also over an empty folder (POSIX)
+        except OSError:
+            if not (final.is_dir() and not any(final.iterdir())):
+                raise
+            final.rmdir()  # where rename cannot replace a folder (Windows)
+            os.rename(tmp, final)
+    except OSError as e:
+        raise AffordError(f"{final}: cannot move the run into place ({e.strerror}){kept}") from None
+
+
+@contextmanager
+def staged_files(main: Path | str, others: Sequence[Path] = (), force: bool = False,
+                 option: str = "--out") -> Iterator[Path]:
+    """``with staged_files(FILE, [SIDE, ...], force) as tmp:`` write ``tmp / FILE.name`` (and
+    any of ``tmp / SIDE.name``; side files live in FILE's folder).
+
+    ``tmp`` is a new folder ``.FILE.tmp-XXXXXXXX`` next to FILE. When the block ends normally
+    the old FILE is removed first, then each side file is moved in (an old side file the block
+    did not write is removed: it described the old FILE), then FILE last, so a FILE on disk
+    never sits beside side files of another run. When the block raises, ``tmp`` is deleted
+    and the old files stay. Checked first with :func:`check_new_files`.
+    """
+    main = Path(main)
+    if any(p.parent != main.parent for p in others):
+        raise ValueError("staged_files: side files must be in the main file's folder")
+    check_new_files(main, others, force, option)
+    made = _make_parents(main.parent)
+    tmp = _mkdtemp(main, made)
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        _remove_empty(made)
+        raise
+    try:
+        main.unlink(missing_ok=True)
+        for p in others:
+            if (tmp / p.name).exists():
+                os.replace(tmp / p.name, p)
+            else:
+                p.unlink(missing_ok=True)
+        os.replace(tmp / main.name, main)
+    except OSError as e:
+        raise AffordError(f"{main}: cannot move the output into place ({e.strerror}); the "
+                          f"new files are kept in {tmp}") from None
+    shutil.rmtree(tmp, ignore_errors=True)

@@ -4,6 +4,13 @@ The episodes are the engine's (:mod:`afford.episode`) under an exploration task 
 ``configs/tasks/explore.yaml``); the policy picks skills uniformly at random, or is the world's
 scripted expert. Every experience, trajectory and episode event goes to
 ``RUN/experiences.mcap``; ``RUN/config.yaml`` holds the resolved world, task and settings.
+
+The run is written into a hidden sibling ``.RUN.tmp-XXXXXXXX`` and renamed to ``RUN`` when it
+has finished (:func:`afford.runs.staged_run_dir`); a failed or interrupted run leaves nothing.
+An existing run in ``RUN`` is replaced whole only with ``force``. A killed run (SIGKILL) leaves
+the temporary folder, whose ``experiences.mcap`` is crash-safe: read it back (salvaged, with a
+warning) with ``afford learn-conditions --salvage .RUN.tmp-XXXXXXXX`` or ``afford replay``, or
+rename the folder.
 """
 
 from __future__ import annotations
@@ -24,7 +31,13 @@ from afford.episode import EpisodeEnd, LogSink, SinkBase, Step, run_episode
 from afford.errors import AffordError
 from afford.io import write_yaml
 from afford.logs import LogWriter
-from afford.runs import POLICY_STREAM, episode_rng, run_metadata, stream_rng
+from afford.runs import (
+    POLICY_STREAM,
+    episode_rng,
+    run_metadata,
+    staged_run_dir,
+    stream_rng,
+)
 from afford.tasks import TaskConfig, check_task
 from afford.worlds import kind_of
 
@@ -97,8 +110,11 @@ class _Tally(SinkBase):
 
 def run_simulate(world_cfg: Any, task: TaskConfig, run_dir: Path, experiences: int = 1000,
                  seed: int = 0, policy: str = "random", console: Console | None = None,
-                 progress: bool = True) -> SimulateSummary:
-    """Run episodes until ``experiences`` experiences are logged to ``run_dir/experiences.mcap``."""
+                 progress: bool = True, force: bool = False) -> SimulateSummary:
+    """Run episodes until ``experiences`` experiences are logged to ``run_dir/experiences.mcap``.
+
+    ``run_dir`` must be new or empty, or hold a run to be replaced with ``force``; it appears
+    only when the run has finished (see the module docstring)."""
     kind = kind_of(world_cfg)
     check_policy(policy, world_cfg)
     check_task(task, kind)
@@ -107,7 +123,16 @@ def run_simulate(world_cfg: Any, task: TaskConfig, run_dir: Path, experiences: i
     if seed < 0:
         raise AffordError(f"--seed: expected >= 0, got {seed}")
     console = console or Console()
-    run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = Path(run_dir)
+    with staged_run_dir(run_dir, force=force) as tmp:
+        summary = _simulate(world_cfg, task, tmp, experiences, seed, policy, console, progress)
+    summary.path = run_dir / "experiences.mcap"
+    return summary
+
+
+def _simulate(world_cfg: Any, task: TaskConfig, run_dir: Path, experiences: int, seed: int,
+              policy: str, console: Console, progress: bool) -> SimulateSummary:
+    kind = kind_of(world_cfg)
     resolved = {"world": dump_config(world_cfg), "task": dump_config(task),
                 "simulate": {"experiences": experiences, "seed": seed, "policy": policy}}
     write_yaml(run_dir / "config.yaml", resolved, header="# resolved config of this simulate run")

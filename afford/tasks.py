@@ -25,15 +25,24 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from pydantic import ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
-from afford.config import StrictModel, load_config
+from afford.config import StrictModel, key_error, load_config
 from afford.errors import ConfigError
 from afford.policy.config import LearningConfig
 from afford.types import JSONDict
 from afford.worlds.base import SkillResult
 
 GENERIC_EVENTS: tuple[str, ...] = ("action", "world")
+#: Largest reward magnitude of a rule, and of a numeric filter bound.
+MAX_REWARD = 1e6
+MAX_FILTER = 1e15
+#: Largest seed (a 64-bit signed integer).
+MAX_SEED = 2**63 - 1
+#: Most actions one evaluation may run (episodes * max_actions; shipped: 30 * 20 = 600).
+MAX_EVALUATION_ACTIONS = 100_000
+_BOOL_WORDS = ("true", "false", "yes", "no", "on", "off")
 
 
 class ObjectFilter(StrictModel):
@@ -44,6 +53,17 @@ class ObjectFilter(StrictModel):
     """
 
     model_config = ConfigDict(extra="allow", validate_assignment=True)
+
+    @model_validator(mode="after")
+    def _finite_filters(self) -> ObjectFilter:
+        for key, want in (self.model_extra or {}).items():
+            if isinstance(want, float) and not math.isfinite(want):
+                raise key_error(key, f"expected a finite number, got {want!r}")
+            if isinstance(want, int | float) and not isinstance(want, bool) \
+                    and abs(want) > MAX_FILTER:
+                raise key_error(key, f"expected a number in [-{MAX_FILTER:g}, {MAX_FILTER:g}], "
+                                     f"got {want!r}")
+        return self
 
     def tests(self) -> dict[str, Any]:
         return dict(self.model_extra or {})
@@ -96,13 +116,19 @@ def _filter_keys(properties: Mapping[str, tuple[str, ...] | None]) -> list[str]:
 class RewardRule(ObjectFilter):
     event: str = Field(description="an object event of the world, 'action' or 'world'")
     action_name: str | None = Field(None, description="with event 'action': only this skill")
-    reward: float = Field(allow_inf_nan=False)
+    reward: float = Field(ge=-MAX_REWARD, le=MAX_REWARD, allow_inf_nan=False,
+                          description="reward of the rule; [-1e6, 1e6]: finite, and R_max / (1 - "
+                                      "gamma) stays far from overflow")
 
 
 class EvaluationConfig(StrictModel):
-    every: int = Field(10, ge=1, description="evaluate the greedy policy every this many experiences")
-    episodes: int = Field(20, ge=1, le=100_000, description="evaluation episodes per evaluation")
-    seed: int = Field(1_000_000, ge=0, description="base seed of the fixed evaluation layouts")
+    every: int = Field(10, ge=1, le=100_000,
+                       description="evaluate the greedy policy every this many experiences; "
+                                   "[1, 100000]")
+    episodes: int = Field(20, ge=1, le=1000,
+                          description="evaluation episodes per evaluation; [1, 1000] (shipped: 30)")
+    seed: int = Field(1_000_000, ge=0, le=MAX_SEED,
+                      description="base seed of the fixed evaluation layouts; [0, 2^63 - 1]")
 
 
 class TaskConfig(StrictModel):
@@ -111,18 +137,43 @@ class TaskConfig(StrictModel):
     name: str = "forage"
     rewards: list[RewardRule] = Field(default_factory=lambda: [RewardRule(event="picked", reward=1.0)])
     terminate_when: ObjectFilter | None = Field(default_factory=ObjectFilter)
-    gamma: float = Field(0.9, ge=0, lt=1)
-    max_actions: int = Field(20, ge=1, le=100_000)
+    gamma: float = Field(0.9, ge=0, le=0.999, allow_inf_nan=False,
+                         description="discount rate; [0, 0.999]: value iteration (at most "
+                                     "10 000 sweeps) converges and R_max / (1 - gamma) stays finite")
+    max_actions: int = Field(20, ge=1, le=1000,
+                             description="actions per episode before truncation; [1, 1000] "
+                                         "(shipped: 20, exploration 30)")
     start_holding: bool | float = Field(False, description="true / false, or a probability")
     evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
     learning: LearningConfig = Field(default_factory=LearningConfig)
 
-    @field_validator("start_holding")
+    @field_validator("start_holding", mode="before")
     @classmethod
-    def _probability(cls, v: bool | float) -> bool | float:
-        if not isinstance(v, bool) and not 0.0 <= v <= 1.0:
-            raise ValueError(f"expected true, false or a probability in [0, 1], got {v!r}")
-        return v
+    def _probability(cls, v: Any) -> bool | float:
+        if isinstance(v, bool) or isinstance(v, str) and v.strip().lower() in _BOOL_WORDS:
+            return v  # pydantic reads 'true' / 'false' / 'yes' / 'no' as booleans
+        p: float | None = None
+        if isinstance(v, int | float):
+            p = float(v)
+        elif isinstance(v, str):
+            try:
+                p = float(v)
+            except ValueError:
+                p = None
+        if p is None or not 0.0 <= p <= 1.0:  # NaN fails the comparison too
+            raise PydanticCustomError("probability",
+                                      "expected true, false or a probability in [0, 1]")
+        return p
+
+    @model_validator(mode="after")
+    def _evaluation_budget(self) -> TaskConfig:
+        runs = self.evaluation.episodes * self.max_actions
+        if runs > MAX_EVALUATION_ACTIONS:
+            raise key_error("evaluation.episodes",
+                            f"evaluation.episodes * max_actions must be <= "
+                            f"{MAX_EVALUATION_ACTIONS} (actions of one evaluation), got "
+                            f"{self.evaluation.episodes} * {self.max_actions}")
+        return self
 
 
 #: Kept for readers of older code: a task file is a TaskConfig.

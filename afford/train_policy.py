@@ -13,7 +13,10 @@ The loop, once per experience (the episodes are the engine's, :mod:`afford.episo
    are never learned from (:mod:`afford.policy.evaluate`).
 
 Writes ``experiences.mcap`` (with ``src_state`` / ``dest_state``), ``learning_curve.csv``,
-``policy.yaml``, ``state_space.json`` (states, transitions, split rules) and ``config.yaml``.
+``policy.yaml``, ``state_space.json`` (states, transitions, split rules) and ``config.yaml``,
+all into a hidden sibling ``.RUN.tmp-XXXXXXXX`` that is renamed to the run folder at the end
+(:func:`afford.runs.staged_run_dir`: a failed or interrupted run leaves nothing, an existing
+run is replaced whole only with ``force``).
 """
 
 from __future__ import annotations
@@ -40,7 +43,13 @@ from afford.policy.model import Model
 from afford.policy.planning import greedy
 from afford.policy.splitter import SplitRecord, Splitter
 from afford.policy.states import AcquiredRepresentation, Representation, build_representation
-from afford.runs import LEARNER_STREAM, episode_rng, run_metadata, stream_rng
+from afford.runs import (
+    LEARNER_STREAM,
+    episode_rng,
+    run_metadata,
+    staged_run_dir,
+    stream_rng,
+)
 from afford.tasks import TaskConfig, check_task
 from afford.worlds import kind_of
 
@@ -150,8 +159,11 @@ def run_train_policy(world: Any, task: TaskConfig, run_dir: Path,
                      representation: str = "acquired", conditions: Path | None = None,
                      experiences: int | None = None, seed: int = 0,
                      console: Console | None = None, progress: bool = True,
-                     log_experiences: bool = True) -> TrainResult:
-    """Learn ``task`` online in ``world`` over ``representation``; write the run folder."""
+                     log_experiences: bool = True, force: bool = False) -> TrainResult:
+    """Learn ``task`` online in ``world`` over ``representation``; write the run folder.
+
+    ``run_dir`` must be new or empty, or hold a run to be replaced with ``force``; it appears
+    only when the run has finished (see the module docstring)."""
     console = console or Console()
     kind = kind_of(world)
     n_total = task.learning.experiences if experiences is None else experiences
@@ -161,7 +173,20 @@ def run_train_policy(world: Any, task: TaskConfig, run_dir: Path,
         raise AffordError(f"--seed: expected >= 0, got {seed}")
     check_task(task, kind)
     rep = check_representation(representation, world, conditions)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = Path(run_dir)
+    with staged_run_dir(run_dir, force=force) as tmp:
+        result = _train(world, task, tmp, rep, representation, conditions, n_total, seed,
+                        console, progress, log_experiences)
+    result.run_dir = run_dir
+    if progress:
+        console.print(summary_table(result))
+    return result
+
+
+def _train(world: Any, task: TaskConfig, run_dir: Path, rep: Representation,
+           representation: str, conditions: Path | None, n_total: int, seed: int,
+           console: Console, progress: bool, log_experiences: bool) -> TrainResult:
+    kind = kind_of(world)
     resolved = _resolved(world, task, representation, conditions, n_total, seed)
     write_yaml(run_dir / "config.yaml", resolved, header="# resolved config of this train-policy run")
     if conditions is not None and isinstance(rep, AcquiredRepresentation):
@@ -222,8 +247,6 @@ def run_train_policy(world: Any, task: TaskConfig, run_dir: Path,
                          model=agent.model, seconds_sim=t_sim, seconds_learn=t_learn[0],
                          seconds_eval=t_eval, agent=agent)
     _write_outputs(result, agent, task, run_dir)
-    if progress:
-        console.print(summary_table(result))
     return result
 
 

@@ -58,7 +58,7 @@ def experiences_for(world: Path, world_cfg: Any, n: int, seed: int, log: Path | 
 
             console.print(f"simulating {n} experiences of {world} into {run} ...")
             run_simulate(world_cfg, load_task(EXPLORE, kind_of(world_cfg)), run, experiences=n,
-                         seed=seed, console=console, progress=False)
+                         seed=seed, console=console, progress=False, force=True)
     exps = read_log(log).experiences
     if len(exps) < n:
         console.print(f"[yellow]{log} holds only {len(exps)} experiences (< {n})[/]")

@@ -148,6 +148,17 @@ MISTAKES: list[tuple[list[str], str]] = [
     (["simulate", "--world", "folder"], "folder"),
     (["simulate", "--task", "missing.yaml"], "missing.yaml"),
     (["simulate", "--out", "afile"], "--out afile: expected a folder"),
+    (["simulate", "--out", "afile/sub"], "--out afile/sub: cannot create it: afile is a file"),
+    (["simulate", "--out", ""], "--out: expected a path, got ''"),
+    (["simulate", "--out", "."], "not the current folder"),
+    (["simulate", "--out", "folder/x", "--seed", "abc"], "Invalid value for '--seed'"),
+    (["simulate", "--experiences", "10000000000"], "--experiences: expected an integer <= 1000000"),
+    (["simulate", "--seed", "99999999999999999999"], "--seed: expected an integer <= "),
+    (["simulate", "--nope"], "No such option: --nope"),
+    (["simulate", "--out", "run"], "run: already holds a run (experiences.mcap); use --force"),
+    (["simulate", "--out", "notes", "--force"], "notes: not empty and holds no run"),
+    (["train-policy", "--representation", "expert", "--out", "run"], "already holds a run"),
+    (["train-policy", "--representation", "expert", "--out", "afile/x"], "afile is a file"),
     (["train-policy", "--representation", "nope"], "representation: expected 'acquired', 'expert' or 'discretized:N'"),
     (["train-policy", "--representation", "discretised:10"], "'discretised:10'"),
     (["train-policy", "--representation", "expert", "--seed", "-1"], "--seed: expected"),
@@ -165,7 +176,24 @@ MISTAKES: list[tuple[list[str], str]] = [
     (["experiment", "--seeds", "0"], "--seeds: expected an integer >= 1"),
     (["experiment", "--workers", "0"], "--workers: expected an integer >= 1"),
     (["experiment", "missing.yaml"], "missing.yaml"),
+    (["experiment", "--out", "afile/x"], "afile is a file"),
+    (["experiment", "--out", "run"], "run: not empty and holds no experiment.yaml"),
+    (["experiment", "--seeds", "100000"], "--seeds: expected an integer <= 1000"),
+    (["experiment", "--workers", "100000"], "--workers: expected an integer <= "),
+    (["learn-conditions", "run"], "run/conditions.yaml: already exists; use --force"),
+    (["learn-conditions", "run", "--out", "folder"], "--out folder: expected a file name"),
+    (["learn-conditions", "run", "--out", "afile/c.yaml"], "afile is a file"),
+    (["learn-conditions"], "Missing argument 'LOGS'"),
+    (["replay", "run"], "run/replay.rrd: already exists; use --force"),
+    (["replay", "run", "--out", "folder"], "expected a .rrd file name"),
+    (["replay", "run", "--out", "x.rrd/"], "expected a .rrd file name, got a folder name"),
+    (["replay", "run", "--out", "afile/x.rrd"], "afile is a file"),
+    (["replay", "run", "--episodes", ""], "--episodes: expected a value"),
+    (["replay", "run", "--episodes", "0-" + "9" * 40], "--episodes: expected episode numbers up to"),
+    (["replay", "run", "--episodes", "1," * 600], "--episodes: expected at most 1000 characters"),
+    (["replay", "run", "--connect", ""], "--connect: expected a value"),
     (["report", "nope"], "nope"),
+    (["nope"], "No such command 'nope'"),
 ]
 
 
@@ -177,6 +205,11 @@ def test_mistakes_are_one_line_errors_and_write_nothing(
     (tmp_path / "badtask.yaml").write_text(BAD_TASK)
     (tmp_path / "folder").mkdir()
     (tmp_path / "afile").write_text("x")
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "todo.txt").write_text("not a run")
+    (tmp_path / "run").mkdir()  # looks like a run folder: the checks come before any reading
+    for name in ("experiences.mcap", "conditions.yaml", "replay.rrd"):
+        (tmp_path / "run" / name).write_text("x")
     before = _listing(tmp_path)
     r = runner.invoke(app, args)
     assert r.exit_code == 2, r.output
@@ -197,3 +230,161 @@ def test_shipped_config_names_are_accepted_for_config_options(tmp_path: Path,
     (tmp_path / "world" / "sparse.yaml").write_text("{}\n")  # a real file wins
     assert _config(Path("world/sparse.yaml"), "x") == Path("world/sparse.yaml")
     assert _config(Path("other.yaml"), "x") == Path("other.yaml")  # the loader says not found
+
+
+# ---------------------------------------------------------------------------------------------
+# Nothing is lost: outputs appear whole, an existing run is replaced only with --force
+# ---------------------------------------------------------------------------------------------
+def _hidden(root: Path) -> list[str]:
+    return sorted(p.name for p in root.rglob(".*"))
+
+
+def test_simulate_into_a_run_refuses_and_force_replaces_it_whole(tmp_path: Path) -> None:
+    from afford.logs import read_log
+
+    run = tmp_path / "run"
+    assert runner.invoke(app, ["simulate", "--experiences", "12", "--out", str(run)]).exit_code == 0
+    r = runner.invoke(app, ["learn-conditions", str(run), "--seed", "1"])
+    assert r.exit_code == 0, r.output
+    assert (run / "conditions.yaml").is_file()
+    before = _listing(tmp_path)
+    r = runner.invoke(app, ["simulate", "--experiences", "7", "--seed", "3", "--out", str(run)])
+    assert r.exit_code == 2
+    assert _one_line_error(r.output) == (f"error: {run}: already holds a run (experiences.mcap); "
+                                         f"use --force to replace it")
+    assert _listing(tmp_path) == before
+    r = runner.invoke(app, ["simulate", "--experiences", "7", "--seed", "3", "--out", str(run),
+                            "--force"])
+    assert r.exit_code == 0, r.output
+    assert sorted(p.name for p in run.iterdir()) == ["config.yaml", "experiences.mcap"]
+    assert len(read_log(run).experiences) == 7  # the old conditions.yaml went with the old log
+    assert _hidden(tmp_path) == []
+
+
+def test_a_failed_run_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An error (or Ctrl-C) in the middle of a run removes its temporary folder and the folders
+    made for it; the CLI says so in one line."""
+    import afford.simulate
+
+    real = afford.simulate.run_episode
+    calls = []
+
+    def flaky(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        if len(calls) == 3:
+            raise exc
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(afford.simulate, "run_episode", flaky)
+    for exc, code, line in ((KeyboardInterrupt(), 130, "interrupted; "),
+                            (PermissionError(13, "Permission denied", "x.mcap"), 1,
+                             "error: x.mcap: Permission denied")):
+        calls.clear()
+        out = tmp_path / "a" / "b" / "run"
+        r = runner.invoke(app, ["simulate", "--experiences", "500", "--out", str(out)])
+        assert r.exit_code == code, r.output
+        assert "Traceback" not in r.output and r.output.strip().startswith(line), r.output
+        assert len(r.output.strip().splitlines()) == 1, r.output
+        assert list(tmp_path.iterdir()) == []  # no run, no temporary folder, no a/b
+
+
+def test_a_killed_run_leaves_a_salvageable_temporary_folder(tmp_path: Path) -> None:
+    """SIGKILL cannot be cleaned up after: the run stays in .RUN.tmp-XXXXXXXX (never in RUN),
+    its log can be salvaged, and the next run into RUN warns about it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from afford.logs import read_log
+
+    proc = subprocess.Popen([sys.executable, "-m", "afford.cli", "simulate", "--experiences",
+                             "100000", "--out", "run"], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    tmp: list[Path] = []
+    while time.monotonic() < deadline:
+        tmp = list(tmp_path.glob(".run.tmp-*/experiences.mcap"))
+        if tmp and tmp[0].stat().st_size > 30_000:
+            break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert tmp and not (tmp_path / "run").exists()
+    with pytest.warns(UserWarning, match="truncated"):
+        log = read_log(tmp[0], policy="salvage")
+    assert log.experiences
+    r = subprocess.run([sys.executable, "-m", "afford.cli", "simulate", "--experiences", "5",
+                        "--out", "run"], cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "left by a killed run into run (or one still running); salvage" in r.stderr
+    assert tmp[0].exists()  # never deleted for the user
+
+
+def test_learn_conditions_replaces_only_with_force_and_never_mixes(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    assert runner.invoke(app, ["simulate", "--experiences", "40", "--out", str(run)]).exit_code == 0
+    fast = tmp_path / "ga.yaml"
+    fast.write_text("ga:\n  population: 10\n  generations: 3\n  patience: 2\n")
+    base = ["learn-conditions", str(run), "--ga", str(fast)]
+    assert runner.invoke(app, [*base, "--convergence"]).exit_code == 0
+    assert {"conditions.yaml", "conditions_config.yaml", "convergence.csv",
+            "convergence.png"} <= {p.name for p in run.iterdir()}
+    before = _listing(tmp_path)
+    r = runner.invoke(app, base)
+    assert r.exit_code == 2 and "already exists; use --force" in _one_line_error(r.output)
+    assert _listing(tmp_path) == before
+    r = runner.invoke(app, [*base, "--force"])  # without --convergence: the old figure goes
+    assert r.exit_code == 0, r.output
+    assert not (run / "convergence.csv").exists() and not (run / "convergence.png").exists()
+    # another name in the same folder gets side files of its own
+    r = runner.invoke(app, [*base, "--out", str(run / "c2.yaml")])
+    assert r.exit_code == 0, r.output
+    assert (run / "c2_config.yaml").is_file() and (run / "conditions_config.yaml").is_file()
+    assert _hidden(tmp_path) == []
+
+
+def test_train_policy_and_replay_force(tmp_path: Path) -> None:
+    run = tmp_path / "t"
+    args = ["train-policy", "--representation", "expert", "--experiences", "20", "--out", str(run)]
+    assert runner.invoke(app, args).exit_code == 0
+    assert runner.invoke(app, ["replay", str(run)]).exit_code == 0
+    r = runner.invoke(app, ["replay", str(run)])
+    assert r.exit_code == 2 and "replay.rrd: already exists; use --force" in r.output
+    assert runner.invoke(app, ["replay", str(run), "--force"]).exit_code == 0
+    r = runner.invoke(app, args)
+    assert r.exit_code == 2 and "already holds a run (experiences.mcap)" in r.output
+    assert runner.invoke(app, [*args, "--force"]).exit_code == 0
+    assert not (run / "replay.rrd").exists()  # replaced whole: the old recording went too
+    assert _hidden(tmp_path) == []
+
+
+def test_episodes_are_intervals() -> None:
+    import time
+
+    from afford.replay import parse_episodes
+
+    t0 = time.perf_counter()
+    keep = parse_episodes("0-200000000000, 7")
+    assert keep is not None and 199_999_999_999 in keep and 200_000_000_001 not in keep
+    assert len(keep) == 200_000_000_001 and time.perf_counter() - t0 < 0.1
+    assert parse_episodes("5,1-3,2-4") == {1, 2, 3, 4, 5}
+
+
+def test_a_failed_experiment_job_leaves_no_finished_looking_folder(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import afford.simulate
+    from afford.experiment import run_job
+    from afford.jobs import Job, is_done
+
+    def boom(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(afford.simulate, "run_episode", boom)
+    job = Job("simulate", "exploration", str(tmp_path / "jobs" / "exploration"), {
+        "world": str(config_path("world/foraging")), "task": str(config_path("tasks/explore")),
+        "policy": "random", "seed": 0, "experiences": 10})
+    res = run_job(job)
+    assert not res.ok and "boom" in res.error
+    assert [p.name for p in job.path.iterdir()] == ["error.txt"] and not is_done(job)
+    assert _hidden(tmp_path) == []

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from conftest import EXPLORE  # noqa: E402
-
 import json
 import os
 import signal
@@ -11,13 +9,23 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
+from conftest import EXPLORE  # noqa: E402
 
-from afford.worlds.foraging.config import WorldConfig
 from afford.errors import LogError
-from afford.logs import SCHEMAS, TOPIC_EXPERIENCE, read_log
+from afford.logs import (
+    SCHEMAS,
+    TOPIC_EXPERIENCE,
+    Log,
+    LogWriter,
+    iter_experiences,
+    open_log,
+    read_log,
+)
 from afford.simulate import run_simulate
+from afford.worlds.foraging.config import WorldConfig
 
 
 def test_round_trip(small_log: Path) -> None:
@@ -97,9 +105,12 @@ def test_truncated_file_is_salvaged(tmp_path: Path, small_log: Path) -> None:
     data = (small_log / "experiences.mcap").read_bytes()
     p = tmp_path / "cut.mcap"
     p.write_bytes(data[: len(data) // 2])
-    with pytest.warns(UserWarning, match=r"truncated .* recovered \d+ experiences"):
-        log = read_log(p)
-    assert log.truncated
+    with pytest.raises(LogError, match=r"cut\.mcap: truncated (after experience \d+|before the "
+                                       r"first experience) \(file not finished\)$"):
+        read_log(p)  # strict by default
+    with pytest.warns(UserWarning, match=r"truncated .*\(file not finished\); \d+ experiences read"):
+        log = read_log(p, policy="salvage")
+    assert log.truncated and log.problems
     full = read_log(small_log).experiences
     assert log.experiences == full[: len(log.experiences)]
 
@@ -113,39 +124,396 @@ from afford.tasks import load_task
 cfg = load_world(sys.argv[1])
 run_simulate(cfg, load_task(sys.argv[3]), Path(sys.argv[2]), experiences=10**7, seed=5, progress=False)
 """
+#: The engine writing straight into a LogWriter (no staged run folder around it), so that what a
+#: signal leaves in the file can be read back.
+ENGINE_SCRIPT = """
+import sys
+from pathlib import Path
+from afford.episode import LogSink, run_episode
+from afford.logs import LogWriter
+from afford.runs import POLICY_STREAM, episode_rng, stream_rng
+from afford.simulate import RandomPolicy
+from afford.tasks import load_task
+from afford.worlds import kind_of
+from afford.worlds.foraging.config import load_world
+cfg = load_world(sys.argv[1])
+task = load_task(sys.argv[3])
+kind = kind_of(cfg)
+world = kind.make(cfg)
+policy = RandomPolicy(kind.skills, stream_rng(5, POLICY_STREAM))
+md = {"afford": {"schema_version": "1", "kind": "simulate", "world": kind.name}}
+out = Path(sys.argv[2]) / "experiences.mcap"
+try:
+    with LogWriter(out, metadata=md, snapshot_schema=kind.snapshot_schema, skills=kind.skills) as log:
+        sink = LogSink(log)
+        k = 0
+        while True:
+            run_episode(world, task, policy, episode_rng(5, k), index=k, sinks=[sink])
+            k += 1
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
-def _run_and_kill(tmp_path: Path, sig: int) -> Path:
+def _log_of(out: Path) -> Path | None:
+    """The log of a run into ``out``: there, or in the staged folder a killed run leaves."""
+    for p in [out / "experiences.mcap", *out.parent.glob(f".{out.name}.tmp-*/experiences.mcap")]:
+        if p.exists():
+            return p
+    return None
+
+
+def _run_and_kill(tmp_path: Path, sig: int, script: str = KILL_SCRIPT, size: int = 60_000,
+                  wait: float = 1.5) -> tuple[Path, int]:
     out = tmp_path / f"killed{sig}"
-    cfg = Path(__file__).resolve().parent.parent / "configs" / "world" / "foraging.yaml"
-    task = cfg.parent.parent / "tasks" / "explore.yaml"
-    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(cfg), str(out), str(task)])
-    log = out / "experiences.mcap"
+    cfg = CONFIGS / "world" / "foraging.yaml"
+    task = CONFIGS / "tasks" / "explore.yaml"
+    proc = subprocess.Popen([sys.executable, "-c", script, str(cfg), str(out), str(task)],
+                            stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:  # wait until at least two chunks are on disk
-        if log.exists() and log.stat().st_size > 60_000:
+        log = _log_of(out)
+        if log is not None and log.stat().st_size > size:
             break
-        time.sleep(0.2)
-    time.sleep(1.5)
+        time.sleep(0.05)
+    time.sleep(wait)
     proc.send_signal(sig)
-    proc.wait(timeout=30)
-    return out
+    _, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err, err
+    log = _log_of(out)
+    assert log is not None
+    return log, proc.returncode
+
+
+def _paired(log: Log) -> None:
+    """Every trajectory has its experience (and, written together, the other way round)."""
+    exps = {(e.episode, e.step) for e in log.experiences}
+    trajs = {(int(t["episode"]), int(t["step"])) for t in log.trajectories}
+    assert trajs <= exps, sorted(trajs - exps)[:5]
 
 
 def test_kill_9_loses_at_most_the_last_chunk(tmp_path: Path) -> None:
-    out = _run_and_kill(tmp_path, signal.SIGKILL)
-    with pytest.warns(UserWarning, match="truncated"):
-        log = read_log(out)
+    out, _ = _run_and_kill(tmp_path, signal.SIGKILL)
+    with pytest.raises(LogError, match="truncated after experience"):
+        read_log(out)
+    with pytest.warns(UserWarning, match=r"truncated after experience (\d+) \(file not finished\)"):
+        log = read_log(out, policy="salvage")
     assert log.truncated
     n = len(log.experiences)
     assert n >= 200, n
     steps = [(e.episode, e.step) for e in log.experiences]
     assert steps == sorted(steps)  # a prefix, in order, nothing corrupt
     assert log.metadata["afford"]["kind"] == "simulate"
+    _paired(log)
 
 
 @pytest.mark.skipif(os.name != "posix", reason="signals")
 def test_sigterm_finishes_the_file(tmp_path: Path) -> None:
-    out = _run_and_kill(tmp_path, signal.SIGTERM)
-    log = read_log(out)  # finished properly: no truncation warning
+    out, rc = _run_and_kill(tmp_path, signal.SIGTERM, ENGINE_SCRIPT)
+    assert rc == 128 + signal.SIGTERM
+    log = read_log(out)  # finished properly: strict reading passes
     assert not log.truncated and len(log.experiences) >= 200
+    _paired(log)
+    assert len(log.trajectories) == len(log.experiences)
+
+
+# ---------------------------------------------------------------------------- strict reading
+def _chunks(path: Path) -> list[tuple[int, int]]:
+    from afford.logs.mcapfile import McapFile
+
+    with open(path, "rb") as f:
+        m = McapFile(f, path.stat().st_size)
+        m.open()
+        assert m.indexed
+        return [(c.start, c.length) for c in m._chunk_indexes]
+
+
+@pytest.fixture(scope="module")
+def chunked_log(tmp_path_factory: pytest.TempPathFactory, small_log: Path) -> Path:
+    """The small log rewritten with a chunk every 50 experiences (3 chunks, and the last
+    episode end in a fourth)."""
+    p = tmp_path_factory.mktemp("chunked") / "experiences.mcap"
+    log = read_log(small_log)
+    traj = {(t["episode"], t["step"]): t for t in log.trajectories}
+    starts = {e["episode"]: e for e in log.episodes if e["event"] == "start"}
+    ends = {e["episode"]: e for e in log.episodes if e["event"] == "end"}
+    from afford.worlds.foraging import KIND
+
+    with LogWriter(p, metadata=log.metadata, flush_every=50, flush_seconds=1e9,
+                   handle_signals=False, snapshot_schema=KIND.snapshot_schema,
+                   skills=KIND.skills) as w:
+        cur = -1
+        for e in log.experiences:
+            if e.episode != cur:
+                if cur in ends:
+                    w.episode(ends[cur])
+                cur = e.episode
+                w.episode(starts[cur])
+            t = traj[(e.episode, e.step)]
+            w.trajectory(e.episode, e.step, e.action,
+                         list(zip(t["t"], t["x"], t["y"], t["theta"], strict=True)), t.get("events"))
+            w.experience(e)
+        w.episode(ends[cur])
+    assert len(_chunks(p)) == 4
+    return p
+
+
+def test_a_damaged_chunk_loses_only_itself(tmp_path: Path, chunked_log: Path) -> None:
+    data = bytearray(chunked_log.read_bytes())
+    start, length = _chunks(chunked_log)[1]
+    data[start + length // 2] ^= 0x10
+    p = tmp_path / "flip.mcap"
+    p.write_bytes(bytes(data))
+    with pytest.raises(LogError, match=r"flip\.mcap: chunk 1 \(experiences 50–99, 50 trajectories"
+                                       r"(, \d+ episode events)?; bytes \d+–\d+\) damaged: "):
+        read_log(p)
+    with pytest.warns(UserWarning, match=r"chunk 1 \(experiences 50–99.*damaged: .*; 100 of 150 "
+                                         r"experiences read$"):
+        log = read_log(p, policy="salvage")
+    full = read_log(chunked_log).experiences
+    assert log.experiences == full[:50] + full[100:]
+    assert len(log.problems) == 1
+
+
+def _rewrite(src: Path, dst: Path, edit: Any) -> None:
+    """Copy a log message by message; ``edit(topic, index, data) -> data``."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with open(src, "rb") as f, open(dst, "wb") as g:
+        r = make_reader(f)
+        w = Writer(g, chunk_size=1 << 20)
+        w.start(profile="afford", library="afford")
+        ids: dict[int, int] = {}
+        summary = r.get_summary()
+        assert summary is not None
+        for cid, ch in summary.channels.items():
+            s = summary.schemas[ch.schema_id]
+            sid = w.register_schema(name=s.name, encoding=s.encoding, data=s.data)
+            ids[cid] = w.register_channel(topic=ch.topic, message_encoding=ch.message_encoding,
+                                          schema_id=sid)
+        for m in r.iter_metadata():
+            w.add_metadata(m.name, dict(m.metadata))
+        seen: dict[str, int] = {}
+        for _, ch, msg in r.iter_messages():
+            i = seen.get(ch.topic, 0)
+            seen[ch.topic] = i + 1
+            w.add_message(channel_id=ids[ch.channel_id if hasattr(ch, "channel_id") else ch.id],
+                          log_time=msg.log_time, publish_time=msg.publish_time,
+                          data=edit(ch.topic, i, msg.data))
+        w.finish()
+
+
+def _edit_experience(k: int, change: Any) -> Any:
+    def edit(topic: str, i: int, data: bytes) -> bytes:
+        if topic != TOPIC_EXPERIENCE or i != k:
+            return data
+        d = json.loads(data)
+        change(d)
+        return json.dumps(d).encode().replace(b'"<NaN>"', b"NaN")
+    return edit
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["src"].update(holding="false"),
+     "experience 40: key 'src.holding': expected a boolean, got 'false'"),
+    (lambda d: d.update(reward="<NaN>"), "experience 40: not strict JSON: NaN is not a number"),
+    (lambda d: d.update(reward=1e308),
+     "experience 40: key 'reward': expected a finite number within +-1e15, got 1e+308"),
+    (lambda d: d["dest"]["pose"].update(z=1.0),
+     "experience 40: key 'dest.pose.z': unknown key (expected x, y, theta)"),
+    (lambda d: d.update(outcome="maybe"),
+     "experience 40: key 'outcome': expected one of success, failure, got 'maybe'"),
+    (lambda d: d.update(action="fly"),
+     "experience 40: key 'action': expected one of find, goto, pick, drop, got 'fly'"),
+    (lambda d: d.update(step=3.0), "experience 40: key 'step': expected an integer >= 0, got 3.0"),
+    (lambda d: d.update(terminated=0), "experience 40: key 'terminated': expected a boolean, got 0"),
+])
+def test_an_invalid_record_is_named(tmp_path: Path, small_log: Path, change: Any,
+                                    message: str) -> None:
+    p = tmp_path / "bad.mcap"
+    _rewrite(small_log / "experiences.mcap", p, _edit_experience(40, change))
+    with pytest.raises(LogError) as err:
+        read_log(p)
+    assert str(err.value) == f"{p}: {message} (150 experiences in the file)"
+    with pytest.warns(UserWarning) as caught:
+        log = read_log(p, policy="salvage")
+    assert [str(w.message) for w in caught] == [f"{p}: {message}; 149 of 150 experiences read"]
+    full = read_log(small_log).experiences
+    assert log.experiences == full[:40] + full[41:]
+
+
+def test_foreign_mcap_and_not_mcap(tmp_path: Path) -> None:
+    from mcap.writer import Writer
+
+    p = tmp_path / "foreign.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f)
+        w.start()
+        sid = w.register_schema(name="Image", encoding="jsonschema", data=b"{}")
+        cid = w.register_channel(topic="/camera", message_encoding="json", schema_id=sid)
+        w.add_message(channel_id=cid, log_time=1, publish_time=1, data=b"{}")
+        w.finish()
+    with pytest.raises(LogError, match=r"foreign\.mcap: no afford channels \(found channels "
+                                       r"/camera; expected /afford/experience"):
+        read_log(p, policy="salvage")
+    magic = p.read_bytes()[:8]
+    for name, data in (("two", magic * 2), ("one", magic), ("empty", b""), ("junk", os.urandom(99))):
+        q = tmp_path / f"{name}.mcap"
+        q.write_bytes(data)
+        with pytest.raises(LogError, match=rf"{name}\.mcap: (an empty MCAP file|not an MCAP file)"):
+            read_log(q, policy="salvage")
+
+
+def test_streaming_matches_reading(small_log: Path) -> None:
+    full = read_log(small_log)
+    assert list(iter_experiences(small_log)) == full.experiences
+    with open_log(small_log) as r:
+        assert r.total == 150 and r.world == "foraging"
+        assert [rec for t, rec in r.records() if t == TOPIC_EXPERIENCE] == full.experiences
+
+
+# ---------------------------------------------------------------------------- the writer
+def _experiences(small_log: Path) -> list[Any]:
+    return read_log(small_log, topics=(TOPIC_EXPERIENCE,)).experiences[:3]
+
+
+def test_writer_refuses_non_finite_numbers(tmp_path: Path, small_log: Path) -> None:
+    import dataclasses
+
+    e = _experiences(small_log)[0]
+    bad = dataclasses.replace(e, src=dataclasses.replace(e.src, sonar=(float("inf"),) * 8))
+    p = tmp_path / "inf.mcap"
+    with pytest.raises(LogError, match=r"inf\.mcap: experience 0 \(episode 0, step 0\): key "
+                                       r"'src\.sonar\[0\]': expected a finite number within "
+                                       r"\+-1e15, got Infinity \(logs hold finite numbers only"):
+        with LogWriter(p, handle_signals=False) as w:
+            w.trajectory(0, 0, e.action, [(0.0, 1.0, 2.0, 0.0)])
+            w.experience(bad)
+    log = read_log(p)  # finished, strictly readable, neither record written
+    assert log.experiences == [] and log.trajectories == []
+    assert b"Infinity" not in p.read_bytes()
+
+
+def test_simulate_with_an_infinite_config_value(tmp_path: Path, foraging: WorldConfig) -> None:
+    cfg = foraging.model_copy(update={"sonar": foraging.sonar.model_copy(
+        update={"range": float("inf")})})
+    with pytest.raises(LogError, match=r"key 'src\.sonar\[\d\]': expected a finite number .* "
+                                       r"got Infinity \(logs hold finite numbers only: is a "
+                                       r"config value \.inf or \.nan\?\)"):
+        run_simulate(cfg, EXPLORE, tmp_path / "run", experiences=20, seed=1, progress=False)
+
+
+def test_trajectory_only_with_its_experience(tmp_path: Path, small_log: Path) -> None:
+    e1, e2, _ = _experiences(small_log)
+    p = tmp_path / "pair.mcap"
+    with LogWriter(p, handle_signals=False) as w:
+        w.trajectory(e1.episode, e1.step, e1.action, [(0.0, 1.0, 2.0, 0.0)])
+        w.experience(e1)
+        w.trajectory(e2.episode, e2.step, e2.action, [(0.0, 1.0, 2.0, 0.0)])
+    log = read_log(p)  # the second trajectory never got its experience: not written
+    assert [(t["episode"], t["step"]) for t in log.trajectories] == [(e1.episode, e1.step)]
+    assert log.experiences == [e1]
+
+
+@pytest.mark.skipif(os.name != "posix", reason="signals")
+def test_a_signal_only_sets_a_flag(tmp_path: Path, small_log: Path) -> None:
+    e1, e2, e3 = _experiences(small_log)
+    p = tmp_path / "sig.mcap"
+    with pytest.raises(KeyboardInterrupt):
+        with LogWriter(p) as w:
+            w.experience(e1)
+            os.kill(os.getpid(), signal.SIGINT)  # the handler runs here and only sets a flag
+            time.sleep(0.01)
+            w.trajectory(e2.episode, e2.step, e2.action, [(0.0, 1.0, 2.0, 0.0)])  # raises
+            w.experience(e2)
+    log = read_log(p)  # finished: strict reading passes
+    assert log.experiences == [e1] and log.trajectories == []
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+# ---------------------------------------------------------------------------- snapshots
+def test_foraging_snapshots_are_decoded_strictly(small_log: Path) -> None:
+    from afford.worlds.foraging.types import Snapshot
+
+    e = read_log(small_log).experiences[5]
+    d = e.src.to_dict()
+    assert Snapshot.from_dict(d) == e.src
+    cases = [
+        ({"holding": "false"}, "key 'holding': expected a boolean, got 'false'"),
+        ({"t": float("nan")}, "key 't': expected a finite number within +-1e15, got NaN"),
+        ({"sonar": [1.0, True]}, "key 'sonar[1]': expected a finite number within +-1e15, got true"),
+        ({"extra": 1}, "key 'extra': unknown key (expected t, pose, sonar, holding, held, visible)"),
+        ({"pose": {"x": 1, "y": 2}}, "key 'pose.theta': missing"),
+        ({"holding": True, "held": None}, "key 'holding': true but 'held' is null"),
+        ({"visible": [{"id": 1, "color": "mauve", "shape": "circle", "size": 1.0,
+                       "distance": 1.0, "bearing": 0.0}]},
+         "key 'visible[0].color': expected one of red, green, blue, yellow, purple, orange, "
+         "got 'mauve'"),
+    ]
+    for change, message in cases:
+        with pytest.raises(ValueError) as err:
+            Snapshot.from_dict({**d, **change})
+        assert str(err.value) == message
+
+
+# ---------------------------------------------------------------------------- bounded memory
+def test_learning_from_streamed_features_is_identical(small_log: Path) -> None:
+    import numpy as np
+
+    from afford.conditions.ga import GAConfig
+    from afford.conditions.learn import (
+        ConditionsConfig,
+        convergence,
+        convergence_from_features,
+        learn_conditions,
+        learn_conditions_from_features,
+    )
+    from afford.learn_conditions import read_features
+    from afford.worlds.foraging import KIND
+
+    cfg = ConditionsConfig(ga=GAConfig(population=20, generations=15, patience=5), seed=4)
+    exps = read_log(small_log).experiences
+    world, feats, sources = read_features([small_log])
+    assert world == "foraging" and sources[0]["experiences"] == 150
+    assert feats.table.n < 2 * len(exps)  # a step's source row is the previous destination's
+    a = learn_conditions(exps, cfg, np.random.default_rng(4), KIND.skills, KIND.language)
+    b = learn_conditions_from_features(feats, cfg, np.random.default_rng(4))
+    assert a.to_dict() == b.to_dict()
+    assert convergence(exps, cfg, np.random.default_rng(1), KIND.skills, KIND.language,
+                       sizes=(10, 50)) == \
+        convergence_from_features(feats, cfg, np.random.default_rng(1), sizes=(10, 50))
+
+
+def test_replay_streams_the_whole_log_recording(small_log: Path, tmp_path: Path) -> None:
+    """Episode by episode, replay sends what the whole-log timeline holds (rerun's own compare)."""
+    import rerun as rr
+    from rich.console import Console
+
+    from afford.replay import build_timeline, load_run, run_replay
+    from afford.replay.senders import build_blueprint, send_timeline
+
+    rerun = str(Path(sys.executable).parent / "rerun")
+    for episodes in (None, "1-2,4"):
+        inp = load_run(small_log)
+        from afford.replay import parse_episodes
+
+        tl = build_timeline(inp.log, inp.world, inp.state_space, inp.curve,
+                            parse_episodes(episodes))
+        whole = tmp_path / f"whole-{episodes}.rrd"
+        rec = rr.RecordingStream("afford", recording_id=f"afford-replay-{inp.run_dir.name}")
+        rec.set_sinks(rr.FileSink(str(whole)))
+        rec.send_recording_name(inp.run_dir.name)
+        rec.send_blueprint(build_blueprint(False, False, tl.scenery.extent if tl.scenery else None))
+        send_timeline(rec, tl)
+        rec.flush(timeout_sec=10.0)
+        rec.disconnect()
+        del rec
+        streamed = tmp_path / f"streamed-{episodes}.rrd"
+        s = run_replay(small_log, out=streamed, episodes=episodes,
+                       console=Console(file=open(os.devnull, "w")), progress=False)  # noqa: SIM115
+        assert s.experiences == tl.experiences and s.episodes == tl.episodes
+        r = subprocess.run([rerun, "rrd", "compare", "--unordered", str(whole), str(streamed)],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stderr[-2000:]

@@ -35,6 +35,7 @@ from pydantic import Field
 from afford.conditions.features import FeatureLanguage
 from afford.conditions.ga import GAConfig, evolve
 from afford.conditions.rules import UNDETERMINED, RuleFormatError, RuleList
+from afford.conditions.stream import OUTCOME_CLASSES, SkillFeatures
 from afford.config import StrictModel, dump_config
 from afford.errors import AffordError
 from afford.types import CONDITION_CHARS, Experience
@@ -50,7 +51,6 @@ def condition_names(skills: Sequence[str]) -> tuple[str, ...]:
     """Condition names in internal-state order (eq. 6): ``a.pre a.ind`` per skill a."""
     return tuple(f"{a}.{k}" for a in skills for k in KINDS)
 
-OUTCOME_CLASSES: tuple[str, ...] = ("failure", "success")
 CONVERGENCE_SIZES: tuple[int, ...] = (10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000, 20000,
                                       50000, 100000)
 ACCURACY_DEFINITION = (
@@ -68,14 +68,16 @@ class ConditionsConfig(StrictModel):
 
     ga: GAConfig = Field(default_factory=GAConfig, description="genetic algorithm settings")
     held_out: float = Field(
-        0.2, ge=0, lt=1, description="share of each action's experiences kept out of training"
+        0.2, ge=0, le=0.7, allow_inf_nan=False, description="share of each action's experiences "
+        "kept out of training; [0, 0.7]: every action with >= 2 experiences keeps training data"
     )
     tau: float = Field(
-        0.9, ge=0.5, le=1,
+        0.9, ge=0.5, le=1, allow_inf_nan=False,
         description="purity threshold: a region whose majority outcome share is below tau is "
-                    "labelled undetermined (0.5 disables undetermined)",
+                    "labelled undetermined (0.5 disables undetermined); [0.5, 1]",
     )
-    seed: int = Field(0, ge=0, description="seed of the held-out split and the GA")
+    seed: int = Field(0, ge=0, le=2**63 - 1,
+                      description="seed of the held-out split and the GA; [0, 2^63 - 1]")
 
 
 @dataclass
@@ -278,10 +280,21 @@ class Conditions:
 class _ActionData:
     """Feature matrices and outcomes of one action's experiences, with the held-out split."""
 
-    X: dict[str, np.ndarray]  # "pre" -> source features, "ind" -> destination features
+    X: Any  # "pre" -> source features, "ind" -> destination features (a mapping of arrays)
     y: np.ndarray  # outcomes (str)
     train: np.ndarray  # indices, in log order
     held: np.ndarray
+
+    def rows(self, kind: str, idx: np.ndarray) -> np.ndarray:
+        """``X[kind][idx]`` (gathered from the feature table for streamed features)."""
+        X = self.X
+        return X.take(kind, idx) if hasattr(X, "take") else X[kind][idx]
+
+
+def _split(n: int, held_out: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    perm = rng.permutation(n)
+    n_held = int(round(held_out * n)) if n >= 2 else 0
+    return np.sort(perm[n_held:]), np.sort(perm[:n_held])
 
 
 def _prepare(experiences: Sequence[Experience], held_out: float, rng: np.random.Generator,
@@ -298,17 +311,22 @@ def _prepare(experiences: Sequence[Experience], held_out: float, rng: np.random.
     out: dict[str, _ActionData] = {}
     for a in skills:
         exps = by_action[a]
-        n = len(exps)
-        perm = rng.permutation(n)
-        n_held = int(round(held_out * n)) if n >= 2 else 0
-        held = np.sort(perm[:n_held])
-        train = np.sort(perm[n_held:])
+        train, held = _split(len(exps), held_out, rng)
         out[a] = _ActionData(
             X={"pre": language.featurize([e.src for e in exps]),
                "ind": language.featurize([e.dest for e in exps])},
             y=np.array([e.outcome for e in exps], dtype=str),
             train=train, held=held,
         )
+    return out
+
+
+def _prepare_features(features: SkillFeatures, held_out: float,
+                      rng: np.random.Generator) -> dict[str, _ActionData]:
+    out: dict[str, _ActionData] = {}
+    for a, (rows, y) in features.data().items():
+        train, held = _split(len(y), held_out, rng)
+        out[a] = _ActionData(X=features.gather(rows), y=y, train=train, held=held)
     return out
 
 
@@ -323,20 +341,33 @@ def learn_conditions(experiences: Sequence[Experience], config: ConditionsConfig
                      world: str = "foraging", progress: Progress | None = None) -> Conditions:
     """Learn C_a^pre and C_a^ind for every skill from experiences alone (eq. 3-4)."""
     skills = tuple(skills)
-    names = condition_names(skills)
     data = _prepare(experiences, config.held_out, rng, skills, language)
+    return _learn(data, config, rng, skills, language, world, progress)
+
+
+def learn_conditions_from_features(features: SkillFeatures, config: ConditionsConfig,
+                                   rng: np.random.Generator, world: str = "foraging",
+                                   progress: Progress | None = None) -> Conditions:
+    """:func:`learn_conditions` on experiences featurized as they streamed in (same result)."""
+    data = _prepare_features(features, config.held_out, rng)
+    return _learn(data, config, rng, features.skills, features.language, world, progress)
+
+
+def _learn(data: dict[str, _ActionData], config: ConditionsConfig, rng: np.random.Generator,
+           skills: tuple[str, ...], language: FeatureLanguage, world: str,
+           progress: Progress | None) -> Conditions:
+    names = condition_names(skills)
     rngs = rng.spawn(len(names))
     conds: dict[str, Condition] = {}
     for name, crng in zip(names, rngs, strict=True):
         a, kind = name.split(".")
         d = data[a]
-        X = d.X[kind]
-        rl = _fit(X[d.train], d.y[d.train], config, crng, language)
-        conds[name] = Condition(
-            name, rl,
-            Scores.of(rl.predict(X[d.train]), d.y[d.train]),
-            Scores.of(rl.predict(X[d.held]), d.y[d.held]),
-        )
+        Xt = d.rows(kind, d.train)
+        rl = _fit(Xt, d.y[d.train], config, crng, language)
+        train = Scores.of(rl.predict(Xt), d.y[d.train])
+        del Xt  # one matrix at a time: a long log's memory is its feature rows
+        conds[name] = Condition(name, rl, train,
+                                Scores.of(rl.predict(d.rows(kind, d.held)), d.y[d.held]))
         if progress is not None:
             progress(name)
     return Conditions(conds, skills, language, world, config=dump_config(config))
@@ -352,20 +383,34 @@ def convergence(experiences: Sequence[Experience], config: ConditionsConfig,
     ``undetermined`` share and ``accuracy`` on the held-out set, and the rule list's text.
     """
     skills = tuple(skills)
-    names = condition_names(skills)
     data = _prepare(experiences, config.held_out, rng, skills, language)
+    return _convergence(data, config, rng, skills, language, sizes, progress)
+
+
+def convergence_from_features(features: SkillFeatures, config: ConditionsConfig,
+                              rng: np.random.Generator, sizes: Sequence[int] = CONVERGENCE_SIZES,
+                              progress: Progress | None = None) -> list[dict[str, Any]]:
+    """:func:`convergence` on streamed features (same rows)."""
+    data = _prepare_features(features, config.held_out, rng)
+    return _convergence(data, config, rng, features.skills, features.language, sizes, progress)
+
+
+def _convergence(data: dict[str, _ActionData], config: ConditionsConfig,
+                 rng: np.random.Generator, skills: tuple[str, ...], language: FeatureLanguage,
+                 sizes: Sequence[int], progress: Progress | None) -> list[dict[str, Any]]:
+    names = condition_names(skills)
     rngs = rng.spawn(len(names))
     rows: list[dict[str, Any]] = []
     for name, crng in zip(names, rngs, strict=True):
         a, kind = name.split(".")
         d = data[a]
-        X = d.X[kind]
         n_train = d.train.size
         steps = [s for s in sizes if s < n_train] + ([n_train] if n_train else [])
+        Xh = d.rows(kind, d.held)
         for s in steps:
             idx = d.train[:s]
-            rl = _fit(X[idx], d.y[idx], config, crng, language)
-            sc = Scores.of(rl.predict(X[d.held]), d.y[d.held])
+            rl = _fit(d.rows(kind, idx), d.y[idx], config, crng, language)
+            sc = Scores.of(rl.predict(Xh), d.y[d.held])
             rows.append({"condition": name, "n_train": s, "n_held_out": sc.n,
                          "error": sc.error, "undetermined": sc.undetermined,
                          "accuracy": sc.accuracy, "n_rules": rl.n_rules,

@@ -18,15 +18,25 @@ class SplitConfig(StrictModel):
     """Task-specific state splitting (paper 3.2)."""
 
     enabled: bool = Field(True, description="search for splits (acquired representation only)")
-    epsilon: float = Field(0.05, gt=0, description="bipartition threshold of eq. 13 / 14")
-    min_experiences: int = Field(8, ge=2, description="|E_{a,s}| needed before (s, a) is examined")
-    min_block: int = Field(3, ge=1, description="experiences each block must hold")
-    coverage: float = Field(0.85, gt=0.5, le=1, description="classifier coverage needed to split")
-    folds: int = Field(5, ge=2, description="cross-validation folds of the coverage estimate")
-    every: int = Field(5, ge=1, description="search for splits every this many experiences")
-    retry_growth: float = Field(1.25, ge=1, description="re-examine a rejected (s, a, kind) once "
-                                                       "|E_{a,s}| grew by this factor")
-    max_splits: int = Field(8, ge=0, description="upper bound on splits per run")
+    epsilon: float = Field(0.05, gt=0, le=1e6, allow_inf_nan=False,
+                           description="bipartition threshold of eq. 13 / 14; (0, 1e6] (rewards "
+                                       "are within +-1e6)")
+    min_experiences: int = Field(8, ge=2, le=100_000,
+                                 description="|E_{a,s}| needed before (s, a) is examined; "
+                                             "[2, 100000]")
+    min_block: int = Field(3, ge=1, le=100_000, description="experiences each block must hold; "
+                                                          "[1, 100000]")
+    coverage: float = Field(0.85, gt=0.5, le=1, allow_inf_nan=False,
+                            description="classifier coverage needed to split; (0.5, 1]")
+    folds: int = Field(5, ge=2, le=100, description="cross-validation folds of the coverage "
+                                                    "estimate; [2, 100]")
+    every: int = Field(5, ge=1, le=100_000, description="search for splits every this many "
+                                                        "experiences; [1, 100000]")
+    retry_growth: float = Field(1.25, ge=1, le=100, allow_inf_nan=False,
+                                description="re-examine a rejected (s, a, kind) once |E_{a,s}| "
+                                            "grew by this factor; [1, 100]")
+    max_splits: int = Field(8, ge=0, le=1000, description="upper bound on splits per run; "
+                                                          "[0, 1000]")
     ga: GAConfig = Field(default_factory=lambda: GAConfig(
         population=30, generations=30, patience=8, max_rules=2, max_tests=2, init_rules=2,
         rule_penalty=0.02, test_penalty=0.005, refine_every=10))
@@ -35,9 +45,13 @@ class SplitConfig(StrictModel):
 class LearningConfig(StrictModel):
     """Online learning settings."""
 
-    experiences: int = Field(300, ge=1, description="task experiences per run")
-    epsilon: float = Field(0.1, ge=0, le=1, description="share of uniformly random actions")
-    bonus: float = Field(0.3, ge=0, description="scale of the exploration bonus (see bonus_kind)")
+    experiences: int = Field(300, ge=1, le=100_000,
+                             description="task experiences per run; [1, 100000] (shipped: 300, "
+                                         "forage-red 1000)")
+    epsilon: float = Field(0.1, ge=0, le=1, allow_inf_nan=False,
+                           description="share of uniformly random actions; [0, 1]")
+    bonus: float = Field(0.3, ge=0, le=100, allow_inf_nan=False,
+                         description="scale of the exploration bonus (see bonus_kind); [0, 100]")
     bonus_kind: Literal["count", "ucb"] = Field(
         "count", description="count: bonus * R_max / sqrt(n(s, a)) on tried pairs; ucb: "
                              "bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1)) on every pair")

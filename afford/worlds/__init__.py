@@ -16,7 +16,8 @@ from typing import Any
 from afford.errors import ConfigError
 
 #: Built-in kinds: name -> "module:attribute" of their WorldKind.
-BUILTIN: dict[str, str] = {"foraging": "afford.worlds.foraging:KIND"}
+BUILTIN: dict[str, str] = {"foraging": "afford.worlds.foraging:KIND",
+                           "minigrid": "afford.worlds.minigrid:KIND"}
 DEFAULT_KIND = "foraging"
 _registered: dict[str, Any] = {}
 

@@ -41,7 +41,7 @@ actions:
   drop_duration: 1.0           # time putting an object down takes, s
 
 objects:
-  count: 12                    # objects placed at random in the arena each episode
+  count: 12                    # objects placed at random in the arena each episode (validation rejects more than the arena places reliably)
   size_min: 100.0              # smallest object, mm (diameter of a circle, side of a square/triangle)
   size_max: 400.0              # largest object, mm: uniform sizes, half of them above the 250 mm grip limit
   colors: [red, green, blue, yellow]   # colours drawn uniformly

@@ -1,0 +1,233 @@
+"""Writing afford logs: only what a reader accepts, and a clean finish whatever happens.
+
+- Every record passes the reader's checks before it is written (:mod:`afford.logs.records`;
+  snapshots are checked for plain, finite JSON), and payloads are strict JSON
+  (``allow_nan=False``). A config value of ``.inf`` that ends up in a snapshot is a one-line
+  :class:`~afford.errors.LogError` naming the experience and key, not an ``Infinity`` in the file.
+- A trajectory is held back until its experience comes, and both are written together, so a
+  file never holds a trajectory without its experience. Chunks end only after an experience
+  (this writer decides chunk boundaries: every ``flush_every`` experiences, ``flush_seconds``
+  or ``chunk_bytes``), so a killed run loses at most the last unflushed chunk and never splits
+  a pair.
+- SIGINT / SIGTERM only set a flag (no work in signal context, whatever the physics engine is
+  doing). The next call of :meth:`~LogWriter.experience`, :meth:`~LogWriter.trajectory` or
+  :meth:`~LogWriter.episode` (or :meth:`~LogWriter.check_interrupt`, or ``close``) raises
+  ``KeyboardInterrupt`` (SIGINT) or ``SystemExit(128 + signum)`` (SIGTERM) before writing
+  anything, and the ``with`` block finishes the file.
+- The data section carries its CRC (``DataEnd``), so readers notice damage outside the chunks.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+from types import FrameType
+from typing import Any, BinaryIO
+
+from mcap.writer import CompressionType, Writer
+
+from afford.errors import LogError
+from afford.logs.records import (
+    PROFILE,
+    TOPIC_EPISODE,
+    TOPIC_EXPERIENCE,
+    TOPIC_TRAJECTORY,
+    RecordError,
+    check_episode,
+    check_experience,
+    check_plain,
+    check_trajectory,
+    dumps,
+    schemas_for,
+)
+from afford.types import Experience, JSONDict
+
+
+class LogWriter:
+    """Append-only, crash-safe MCAP writer of experiences, trajectories and episode events.
+
+    Use as a context manager. Log times are a monotonically increasing logical clock
+    (1 ms per message) so that files from different runs compare byte-for-byte when the
+    content (and the chunking) is the same; simulated time is inside every message.
+    """
+
+    def __init__(self, path: Path | str, metadata: dict[str, dict[str, str]] | None = None,
+                 flush_every: int = 200, flush_seconds: float = 1.0,
+                 handle_signals: bool = True, snapshot_schema: JSONDict | None = None,
+                 skills: tuple[str, ...] | None = None, chunk_bytes: int = 1 << 20) -> None:
+        self.path = Path(path)
+        self.skills = tuple(skills) if skills is not None else None
+        md = {str(name): {str(k): _text(v) for k, v in data.items()}
+              for name, data in (metadata or {}).items()}
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._f: BinaryIO = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+        # chunk_size far above chunk_bytes: chunks end where flush() says, after an experience
+        self._w = Writer(self._f, chunk_size=1 << 40, compression=CompressionType.ZSTD,
+                         enable_data_crcs=True)
+        self._w.start(profile=PROFILE, library="afford")
+        self._channels: dict[str, int] = {}
+        for topic, (name, schema) in schemas_for(snapshot_schema, skills).items():
+            sid = self._w.register_schema(name=name, encoding="jsonschema", data=dumps(schema))
+            self._channels[topic] = self._w.register_channel(topic=topic, message_encoding="json",
+                                                             schema_id=sid)
+        for name, data in md.items():
+            self._w.add_metadata(name, data)
+        self.flush_every = flush_every
+        self.flush_seconds = flush_seconds
+        self.chunk_bytes = chunk_bytes
+        self._pending_bytes = 0
+        self._since_flush = 0
+        self._last_flush = time.monotonic()
+        self._seq = 0
+        self._clock = 0
+        self._trajectory: tuple[int, int, bytes] | None = None
+        self.n_experiences = 0
+        self.closed = False
+        self._signal = 0
+        self._old_handlers: dict[int, Any] = {}
+        if handle_signals:
+            self._install_signal_handlers()
+        self.flush()
+
+    # ------------------------------------------------------------------ signals
+    def _install_signal_handlers(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                if signal.getsignal(sig) == signal.SIG_IGN:
+                    continue  # ignored by whoever started us (nohup, a background job): keep so
+                self._old_handlers[sig] = signal.signal(sig, self._on_signal)
+            except (ValueError, OSError):
+                pass
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        self._signal = signum  # only this: the next safe point raises
+
+    def check_interrupt(self) -> None:
+        """Raise the interrupt a signal asked for (a safe point: nothing half-written)."""
+        sig, self._signal = self._signal, 0
+        if sig == signal.SIGINT:
+            raise KeyboardInterrupt
+        if sig:
+            raise SystemExit(128 + sig)
+
+    def _restore_handlers(self) -> None:
+        for sig, h in self._old_handlers.items():
+            try:
+                signal.signal(sig, h)
+            except (ValueError, OSError, TypeError):
+                pass
+        self._old_handlers = {}
+
+    # ------------------------------------------------------------------ writing
+    def _add(self, topic: str, payload: bytes) -> None:
+        self._clock += 1_000_000
+        self._w.add_message(channel_id=self._channels[topic], log_time=self._clock,
+                            publish_time=self._clock, sequence=self._seq, data=payload)
+        self._seq += 1
+        self._pending_bytes += len(payload) + 31
+
+    def _open_for(self, what: str) -> None:
+        if self.closed:
+            raise ValueError(f"{self.path}: log is closed ({what} not written)")
+        self.check_interrupt()
+
+    def _bad(self, what: str, e: RecordError) -> LogError:
+        hint = ""
+        if any(t in e.problem for t in ("NaN", "Infinity")):
+            hint = " (logs hold finite numbers only: is a config value .inf or .nan?)"
+        return LogError(f"{self.path}: {what}: {e}{hint}")
+
+    def experience(self, exp: Experience) -> None:
+        """Write ``exp`` (after the trajectory of the same step, if one is waiting)."""
+        self._open_for("experience")
+        d = exp.to_dict()
+        what = f"experience {self.n_experiences} (episode {exp.episode}, step {exp.step})"
+        try:
+            check_experience(d, self.skills)
+            check_plain(d["src"], "src")
+            check_plain(d["dest"], "dest")
+            payload = dumps(d)
+        except RecordError as e:
+            self._trajectory = None
+            raise self._bad(what, e) from None
+        traj, self._trajectory = self._trajectory, None
+        if traj is not None:
+            if (traj[0], traj[1]) != (exp.episode, exp.step):
+                raise ValueError(f"{self.path}: the trajectory waiting is of episode {traj[0]} "
+                                 f"step {traj[1]}, not of {what}")
+            self._add(TOPIC_TRAJECTORY, traj[2])
+        self._add(TOPIC_EXPERIENCE, payload)
+        self.n_experiences += 1
+        self._since_flush += 1
+        if (self._since_flush >= self.flush_every or self._pending_bytes >= self.chunk_bytes
+                or time.monotonic() - self._last_flush >= self.flush_seconds):
+            self.flush()
+
+    def trajectory(self, episode: int, step: int, action: str,
+                   trace: list[tuple[float, float, float, float]],
+                   events: list[JSONDict] | None = None) -> None:
+        """The pose trace of one step; written with that step's :meth:`experience`."""
+        self._open_for("trajectory")
+        data: JSONDict = {
+            "episode": episode, "step": step, "action": action,
+            "t": [round(p[0], 6) for p in trace], "x": [round(p[1], 2) for p in trace],
+            "y": [round(p[2], 2) for p in trace], "theta": [round(p[3], 5) for p in trace]}
+        if events is not None:
+            data["events"] = events
+        try:
+            check_trajectory(data, self.skills)
+            payload = dumps(data)
+        except RecordError as e:
+            raise self._bad(f"trajectory (episode {episode}, step {step})", e) from None
+        self._trajectory = (episode, step, payload)
+
+    def episode(self, data: JSONDict) -> None:
+        """An episode event (start with its layout, or end)."""
+        self._open_for("episode event")
+        try:
+            check_episode(data)
+            payload = dumps(data)
+        except RecordError as e:
+            raise self._bad(f"episode event (episode {data.get('episode')!r})", e) from None
+        self._add(TOPIC_EPISODE, payload)
+
+    def flush(self) -> None:
+        """Finish the current chunk and push it to the OS (survives kill -9 of this process)."""
+        if self.closed:
+            return
+        self._w.flush()
+        self._since_flush = 0
+        self._pending_bytes = 0
+        self._last_flush = time.monotonic()
+
+    def close(self) -> None:
+        """Finish the file (index, summary, CRCs); a waiting trajectory without its experience
+        is dropped. Raises a signal's interrupt that came after the last write."""
+        if self.closed:
+            return
+        self.closed = True
+        self._trajectory = None
+        try:
+            self._w.finish()
+            self._f.flush()
+            os.fsync(self._f.fileno())
+        finally:
+            self._f.close()
+            self._restore_handlers()
+        self.check_interrupt()
+
+    def __enter__(self) -> LogWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _text(v: object) -> str:
+    """A metadata value as text (numbers as JSON would spell them; inf/nan as 'inf'/'nan')."""
+    return v if isinstance(v, str) else str(v)

@@ -1,0 +1,50 @@
+"""A world over Farama's Minigrid environments (``pip install 'afford[minigrid]'``).
+
+Any Minigrid environment id (``MiniGrid-DoorKey-8x8-v0``, ``MiniGrid-Fetch-8x8-N3-v0``, ...)
+with five closed-loop skills built from Minigrid's primitive actions — find, goto, pick, drop,
+toggle — that report their outcomes from what the agent observes. docs/minigrid.md describes
+it; this module declares it to afford. It imports without minigrid installed (the config
+validation and the running world ask for it).
+
+Modules: :mod:`.config` (the YAML model), :mod:`.types` (symbols, snapshot), :mod:`.perception`
+(the egocentric image, the map of seen cells), :mod:`.planning` (shortest paths),
+:mod:`.skills` (the closed-loop skills), :mod:`.world` (the world interface), :mod:`.language`
+(the feature language), :mod:`.representations` (symbolic:N, view), :mod:`.expert` (scripted
+expert), :mod:`.drawing` (replay).
+"""
+
+from __future__ import annotations
+
+from afford.worlds.base import WorldKind
+from afford.worlds.minigrid.config import MinigridConfig
+from afford.worlds.minigrid.drawing import DRAWING
+from afford.worlds.minigrid.expert import expert_action
+from afford.worlds.minigrid.language import LANGUAGE
+from afford.worlds.minigrid.representations import REPRESENTATIONS
+from afford.worlds.minigrid.types import (
+    COLORS,
+    OBJECT_TYPES,
+    SKILLS,
+    SNAPSHOT_SCHEMA,
+    STATES,
+    Snapshot,
+)
+from afford.worlds.minigrid.world import MinigridWorld
+
+KIND = WorldKind(
+    name="minigrid",
+    config=MinigridConfig,
+    make=MinigridWorld,
+    skills=SKILLS,
+    language=LANGUAGE,
+    snapshot_from_dict=Snapshot.from_dict,
+    snapshot_schema=SNAPSHOT_SCHEMA,
+    object_properties={"type": OBJECT_TYPES, "color": COLORS, "state": STATES},
+    events=("picked", "dropped", "toggled"),
+    expert=expert_action,
+    representations=REPRESENTATIONS,
+    drawing=DRAWING,
+    description="Farama Minigrid environments (find, goto, pick, drop, toggle)",
+)
+
+__all__ = ["KIND", "MinigridConfig", "MinigridWorld"]
