@@ -446,8 +446,14 @@ def config_show(
     typer.echo(config_path(name).read_text(encoding="utf-8"), nl=False)
 
 
-def run() -> None:  # pragma: no cover
-    app()
+def run() -> None:  # pragma: no cover - the console script
+    """The ``afford`` console script: the app, with a Ctrl-C that arrives before a command's own
+    handler (while arguments are parsed) still a one-line exit 130."""
+    try:
+        app()
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        sys.exit(130)
 
 
 if __name__ == "__main__":  # pragma: no cover

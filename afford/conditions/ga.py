@@ -172,7 +172,9 @@ class _Problem:
     def test_mask(self, t: GTest) -> np.ndarray:
         m = self._tmask.get(t)
         if m is None:
-            if len(self._tmask) > 50_000:
+            # a pure cache: bounded by entries and by bytes (n booleans per mask), so that a
+            # 1M-sample problem keeps it near 32 MiB instead of ~1 GB
+            if len(self._tmask) > 50_000 or len(self._tmask) * max(self.n, 1) > (32 << 20):
                 self._tmask.clear()
             col = self.X[:, t[0]]
             op, v = t[1], t[2]
@@ -190,7 +192,7 @@ class _Problem:
     def rule_mask(self, r: GRule) -> np.ndarray:
         m = self._rmask.get(r)
         if m is None:
-            if len(self._rmask) > 50_000:
+            if len(self._rmask) > 50_000 or len(self._rmask) * max(self.n, 1) > (32 << 20):
                 self._rmask.clear()
             m = self.ones
             for t in r:
