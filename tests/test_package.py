@@ -170,7 +170,10 @@ def test_version_has_one_source() -> None:
 
 
 def test_console_script() -> None:
-    assert _pyproject()["project"]["scripts"] == {"afford": "afford.cli:app"}
+    assert _pyproject()["project"]["scripts"] == {"afford": "afford.cli:run"}
+    from afford.cli import app, run
+
+    assert callable(run) and callable(app)
 
 
 # ---------------------------------------------------------------------------------------------
