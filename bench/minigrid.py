@@ -267,17 +267,18 @@ class _Greedy:
 
 
 def success_rate(world, task, agent, episodes: int) -> tuple[float, float]:
-    """Share of evaluation layouts the greedy policy solves, and its mean discounted return."""
+    """Share of evaluation layouts the greedy policy solves, and its mean undiscounted return
+    (the DoorKey task pays Minigrid's own reward, so this is Minigrid's mean episode reward)."""
     from afford.episode import run_episode
     from afford.runs import episode_rng
 
-    wins, disc = 0, 0.0
+    wins, ret = 0, 0.0
     for i in range(episodes):
         end = run_episode(world, task, _Greedy(agent), episode_rng(task.evaluation.seed, i),
                           index=i)
         wins += end.ret > 0
-        disc += end.discounted
-    return wins / episodes, disc / episodes
+        ret += end.ret
+    return wins / episodes, ret / episodes
 
 
 def train_acquired(conditions: Path, seed: int, experiences: int, every: int,
@@ -315,10 +316,10 @@ def train_acquired(conditions: Path, seed: int, experiences: int, every: int,
         tp.Evaluator = original
     ns = [p.experiences for p in res.curve]
     rows = []
-    for n, (succ, disc) in zip(ns, points, strict=True):
+    for n, (succ, ret) in zip(ns, points, strict=True):
         rows.append({"method": "acquired", "seed": seed, "executions": n,
                      "primitive_steps": int(steps[n - 1]) if n else 0, "success": succ,
-                     "discounted_return": disc, "states": None, "seconds": secs})
+                     "minigrid_reward": ret, "states": None, "seconds": secs})
     rows[-1]["states"] = res.curve[-1].states_visited
     return rows
 
@@ -347,7 +348,7 @@ def q_learning(seed: int, checkpoints: list[int], episodes: int, eval_seed: int,
 
     def evaluate() -> tuple[float, float]:
         r = np.random.default_rng(12345)
-        wins, disc = 0, 0.0
+        wins, ret = 0, 0.0
         for i in range(episodes):
             obs, _ = eval_env.reset(seed=env_seed(episode_rng(eval_seed, i)))
             done = False
@@ -358,8 +359,8 @@ def q_learning(seed: int, checkpoints: list[int], episodes: int, eval_seed: int,
                 done = term or trunc
                 if rew > 0:
                     wins += 1
-                    disc += rew
-        return wins / episodes, disc / episodes
+                    ret += rew
+        return wins / episodes, ret / episodes
 
     rows = []
     todo = sorted(set(checkpoints))
@@ -368,7 +369,7 @@ def q_learning(seed: int, checkpoints: list[int], episodes: int, eval_seed: int,
     if todo and todo[0] == 0:
         succ, ret = evaluate()
         rows.append({"method": "q-learning", "seed": seed, "executions": 0,
-                     "primitive_steps": 0, "success": succ, "discounted_return": ret,
+                     "primitive_steps": 0, "success": succ, "minigrid_reward": ret,
                      "states": 0, "seconds": 0.0})
         todo.pop(0)
     while todo:
@@ -388,7 +389,7 @@ def q_learning(seed: int, checkpoints: list[int], episodes: int, eval_seed: int,
                 succ, ret = evaluate()
                 rows.append({"method": "q-learning", "seed": seed, "executions": steps,
                              "primitive_steps": steps, "success": succ,
-                             "discounted_return": ret, "states": len(Q),
+                             "minigrid_reward": ret, "states": len(Q),
                              "seconds": time.perf_counter() - t0})
                 todo.pop(0)
     return rows
@@ -422,7 +423,7 @@ def bench_learn(conditions: Path | None, seeds: list[int], experiences: int, eve
     print(f"\n## task learning: {TASK.name} ({_world().env}), success rate of the greedy policy "
           f"on {episodes} fixed evaluation layouts, seeds {seeds}\n")
     print("| method | skill executions | primitive steps (mean) | success rate: mean | min | max "
-          "| discounted return | states |")
+          "| Minigrid reward per episode | states |")
     print("|---|---|---|---|---|---|---|---|")
     acq = [r for r in rows if r["method"] == "acquired"]
     for n in sorted({r["executions"] for r in acq}):
@@ -445,7 +446,7 @@ def _row(method: str, label: str, g: list[dict]) -> None:
     st = f"{np.mean(states):.0f}" if states else ""
     print(f"| {method} | {label} | {np.mean([r['primitive_steps'] for r in g]):.0f} | "
           f"{np.mean(succ):.0%} | {min(succ):.0%} | {max(succ):.0%} | "
-          f"{np.mean([r['discounted_return'] for r in g]):.3f} | {st} |")
+          f"{np.mean([r['minigrid_reward'] for r in g]):.3f} | {st} |")
 
 
 def main() -> None:

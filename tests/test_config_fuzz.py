@@ -5,11 +5,13 @@ by a negative number, zero, a huge (1e300) or tiny (1e-9) number, inf, nan, a ma
 type), a string, a list, null or a list nested 200 deep; or one key given twice, an unknown key
 beside one, the file cut short, or binary garbage. The value is replaced in the file's text, so
 everything else (comments included) stays as shipped. Each case runs the real command line in
-a subprocess with a timeout:
+a subprocess with a timeout, beside the shipped config it belongs with (:func:`partner`: a
+task's world, a world's exploration task):
 
-- world configs: ``afford simulate --world BAD --experiences 5 --out OUT``
-- the exploration task: ``afford simulate --task BAD --experiences 5 --out OUT``
-- the other tasks: ``afford train-policy --task BAD --representation expert --experiences 5``
+- world configs: ``afford simulate --world BAD --task EXPLORE --experiences 5 --out OUT``
+- exploration tasks: ``afford simulate --task BAD --world WORLD --experiences 5 --out OUT``
+- the other tasks: ``afford train-policy --task BAD --world WORLD --representation R
+  --experiences 5 --out OUT`` (R: the world's arg-less baseline, foraging ``expert``)
 - conditions.yaml: ``afford learn-conditions LOG --ga BAD --out OUT/conditions.yaml``
 - experiment configs: ``afford experiment BAD --out OUT``, only when loading the config
   in-process fails; a damaged experiment config that loads is planned in-process instead
@@ -69,6 +71,29 @@ NEVER_VALID = {"huge", "inf", "nan", "list", "deeply nested", *KEY_DAMAGES, "bin
 NEVER_VALID_FOR_NUMBERS = {"wrong type", "string"}
 
 
+#: The representation a task's train-policy run uses, by world kind (an arg-less baseline).
+BASELINE = {"foraging": "expert", "minigrid": "view"}
+
+
+def _common(a: str, b: str) -> int:
+    n = 0
+    while n < min(len(a), len(b)) and a[n] == b[n]:
+        n += 1
+    return n
+
+
+def partner(config: str) -> str:
+    """The shipped config a damaged one runs with: a task's world, a world's exploration task
+    (the one whose name shares the longest prefix; ties: the first by name)."""
+    name = Path(config).stem
+    if config.startswith("world/"):
+        pool = sorted(p for p in (CONFIGS / "tasks").glob("*.yaml") if p.stem.endswith("explore"))
+    else:
+        pool = sorted((CONFIGS / "world").glob("*.yaml"))
+    best = max(pool, key=lambda p: (_common(name, p.stem), p.stem == "foraging", -pool.index(p)))
+    return best.relative_to(CONFIGS).as_posix()
+
+
 def _afford() -> list[str]:
     script = Path(sys.executable).parent / "afford"
     return [str(script)] if script.exists() else [sys.executable, "-m", "afford.cli"]
@@ -95,7 +120,7 @@ class Case:
         c = self.config
         if c.startswith("world/"):
             return "simulate --world"
-        if c == "tasks/explore.yaml":
+        if c.startswith("tasks/") and Path(c).stem.endswith("explore"):
             return "simulate --task"
         if c.startswith("tasks/"):
             return "train-policy --task"
@@ -279,13 +304,19 @@ def run_case(case: Case, log: Path, timeout: float = TIMEOUT) -> Outcome:
             if planned is not None:
                 kind = "accepted nonsense" if case.must_fail() else "valid run"
                 return Outcome(case, kind, planned)
+        other = str(CONFIGS / partner(case.config))
+        rep = "expert"
+        if case.target == "train-policy --task":
+            kind = yaml.safe_load((CONFIGS / partner(case.config)).read_text()).get("kind")
+            rep = BASELINE.get(kind or "foraging", "expert")
         args = {
-            "simulate --world": ["simulate", "--world", str(bad), "--experiences", "5",
-                                 "--out", str(out)],
-            "simulate --task": ["simulate", "--task", str(bad), "--experiences", "5",
-                                "--out", str(out)],
-            "train-policy --task": ["train-policy", "--task", str(bad), "--representation",
-                                    "expert", "--experiences", "5", "--out", str(out)],
+            "simulate --world": ["simulate", "--world", str(bad), "--task", other,
+                                 "--experiences", "5", "--out", str(out)],
+            "simulate --task": ["simulate", "--task", str(bad), "--world", other,
+                                "--experiences", "5", "--out", str(out)],
+            "train-policy --task": ["train-policy", "--task", str(bad), "--world", other,
+                                    "--representation", rep, "--experiences", "5",
+                                    "--out", str(out)],
             "learn-conditions --ga": ["learn-conditions", str(log), "--ga", str(bad), "--out",
                                       str(out / "conditions.yaml")],
             "experiment": ["experiment", str(bad), "--out", str(out), "--backend", "serial"],

@@ -2,14 +2,14 @@
 # exploration run with random skills, outcome conditions learned from it once, then for every
 # representation and seed a train-policy run of the DoorKey task over those SAME conditions.
 # Figure 1 (the sparse foraging world) is not part of it. Relative paths are relative to this
-# file. Mirrors afford.experiment.ExperimentConfig. About 2 minutes on 2 cores.
+# file. Mirrors afford.experiment.ExperimentConfig. About 2 minutes on 2 cores (measured 106 s).
 name: minigrid                       # label of the experiment (summary title)
 
 world: ../world/minigrid-doorkey.yaml   # world of the exploration run and of every train-policy run
 conditions: ../conditions.yaml       # GA settings of learn-conditions (the shipped ones)
 
 exploration:                         # the `afford simulate` run the conditions are learned from
-  experiences: 3000                  # experiences to log; 3000 random skills open the door in ~30 of ~80 episodes
+  experiences: 3000                  # experiences to log; measured: 79 episodes, the door opened in 42, the goal reached in 17
   seed: 0                            # seed of the layouts and of the random policy
   policy: random                     # random | expert; the paper explores without a task: random
   task: ../tasks/minigrid-explore.yaml   # episode rules of exploration (40 skills, never starting with an object held)
