@@ -411,12 +411,40 @@ def test_pipeline_simulates_learns_and_trains(pipeline: dict) -> None:
     assert Path(pipeline["rrd"].path).stat().st_size > 0 and pipeline["rrd"].experiences == 120
 
 
-def test_simulate_is_byte_identical_for_a_seed(pipeline: dict) -> None:
+def _same_log(a: Path, b: Path) -> None:
+    """Two logs hold the same messages. (Their bytes can differ only in where the log writer cut
+    chunks: it also flushes after every second of wall time, afford.logs.writer.)"""
+    from afford.logs import read_log
+
+    la, lb = read_log(a), read_log(b)
+    assert la.experiences == lb.experiences and la.trajectories == lb.trajectories
+    assert la.episodes == lb.episodes and la.metadata == lb.metadata
+
+
+def test_simulate_is_identical_for_a_seed(pipeline: dict) -> None:
     from afford.simulate import run_simulate
 
     out = pipeline["out"]
     run_simulate(pipeline["world"], pipeline["explore"], out / "again", experiences=400, seed=1,
                  progress=False)
-    assert (out / "again" / "experiences.mcap").read_bytes() == \
-        (out / "sim" / "experiences.mcap").read_bytes()
+    _same_log(out / "again", out / "sim")
     assert (out / "again" / "config.yaml").read_bytes() == (out / "sim" / "config.yaml").read_bytes()
+
+
+def test_train_policy_is_identical_for_a_seed(pipeline: dict) -> None:
+    import json
+
+    from afford.train_policy import run_train_policy
+
+    out = pipeline["out"]
+    task = load_task(CONFIGS / "tasks" / "minigrid-fetch.yaml", KIND)
+    task.evaluation.every, task.evaluation.episodes = 40, 10
+    run_train_policy(pipeline["world"], task, out / "acq-again",
+                     conditions=out / "sim" / "conditions.yaml", experiences=120, seed=0,
+                     progress=False)
+    for name in ("learning_curve.csv", "policy.yaml", "config.yaml"):
+        assert (out / "acq-again" / name).read_bytes() == (out / "acq" / name).read_bytes(), name
+    _same_log(out / "acq-again", out / "acq")
+    a, b = (json.loads((out / d / "state_space.json").read_text()) for d in ("acq", "acq-again"))
+    a.pop("timing"), b.pop("timing")
+    assert a == b
