@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -31,3 +33,15 @@ def small_log(tmp_path_factory: pytest.TempPathFactory, foraging: WorldConfig) -
     d = tmp_path_factory.mktemp("small_log")
     run_simulate(foraging, EXPLORE, d, experiences=150, seed=3, progress=False)
     return d
+
+
+def afford_command() -> list[str]:
+    """The ``afford`` console script of this interpreter's environment (or ``python -m``)."""
+    script = Path(sys.executable).parent / "afford"
+    return [str(script)] if script.exists() else [sys.executable, "-m", "afford.cli"]
+
+
+def cli_env() -> dict[str, str]:
+    """Environment of CLI subprocesses: wide, plain output that tests can match line by line."""
+    return {**os.environ, "COLUMNS": "250", "NO_COLOR": "1", "TERM": "dumb",
+            "PYTHONDONTWRITEBYTECODE": "1"}

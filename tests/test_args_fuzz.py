@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from conftest import afford_command, cli_env
 
 SEED = 20240611
 TIMEOUT = 60.0  # seconds; a bad argument is refused in well under one
@@ -45,14 +46,8 @@ CLASSES = ("clear error", "traceback", "hang", "half-made folder", "silent run",
 HUGE = "1" + "0" * 30
 
 
-def _afford() -> list[str]:
-    script = Path(sys.executable).parent / "afford"
-    return [str(script)] if script.exists() else [sys.executable, "-m", "afford.cli"]
-
-
-def _env() -> dict[str, str]:
-    return {**os.environ, "COLUMNS": "250", "NO_COLOR": "1", "TERM": "dumb",
-            "PYTHONDONTWRITEBYTECODE": "1"}
+_afford = afford_command
+_env = cli_env
 
 
 # ---------------------------------------------------------------------------------------------

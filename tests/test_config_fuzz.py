@@ -30,7 +30,6 @@ time); ``pytest -m slow`` runs a larger sample, and ``python tests/test_config_f
 
 from __future__ import annotations
 
-import os
 import random
 import subprocess
 import sys
@@ -41,6 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from conftest import afford_command, cli_env
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -94,14 +94,8 @@ def partner(config: str) -> str:
     return best.relative_to(CONFIGS).as_posix()
 
 
-def _afford() -> list[str]:
-    script = Path(sys.executable).parent / "afford"
-    return [str(script)] if script.exists() else [sys.executable, "-m", "afford.cli"]
-
-
-def _env() -> dict[str, str]:
-    return {**os.environ, "COLUMNS": "250", "NO_COLOR": "1", "TERM": "dumb",
-            "PYTHONDONTWRITEBYTECODE": "1"}
+_afford = afford_command
+_env = cli_env
 
 
 # ---------------------------------------------------------------------------------------------

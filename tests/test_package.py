@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import json
 import subprocess
 import sys
 import tomllib
@@ -35,8 +36,8 @@ def _python(code: str, cwd: Path | None = None, env: dict[str, str] | None = Non
 
 
 def _heavy_after(code: str, heavy: tuple[str, ...] = HEAVY) -> list[str]:
-    out = _python(code + f"\nimport sys; print([m for m in {heavy!r} if m in sys.modules])")
-    return eval(out.strip().splitlines()[-1])
+    out = _python(code + f"\nimport json, sys; print(json.dumps([m for m in {heavy!r} if m in sys.modules]))")
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def _cli(*commands: list[str]) -> str:
