@@ -14,6 +14,7 @@ from afford.policy.explore import (
     MBIEExplorer,
     PosteriorExplorer,
     RMaxExplorer,
+    TableCache,
     make_explorer,
     solve,
     tables,
@@ -66,6 +67,76 @@ def test_solve_matches_value_iteration() -> None:
     ref = value_iteration(m, 0.9, unknown_q=7.0, tol=1e-10)
     for i, s in enumerate(t.states):
         np.testing.assert_allclose(q[i], ref[s], atol=1e-8)
+
+
+@pytest.mark.parametrize("states", [3, 40, 150])
+def test_policy_iteration_and_value_iteration_agree(states: int) -> None:
+    """Small models are solved by dense policy iteration, large ones by value iteration: both
+    give eq. 9's Q (here every model size is solved both ways)."""
+    import afford.policy.mdp as explore
+
+    rng = np.random.default_rng(states)
+    n_a, pairs = 4, states * 4
+    rows = np.repeat(np.arange(pairs), 3)
+    cols = rng.integers(states, size=rows.size)  # repeated destinations included
+    w = rng.random(rows.size)
+    end = rng.random(pairs)  # share of each pair's mass that ends the episode
+    probs = w / np.bincount(rows, weights=w)[rows] * (1.0 - end[rows])
+    reward = rng.normal(size=pairs)
+    fixed = rng.random(pairs) < 0.1
+    out = {}
+    for dense in (0, 10_000):
+        saved = explore.DENSE_STATES
+        explore.DENSE_STATES = dense
+        try:
+            out[dense] = solve(reward, rows, cols, probs, states, n_a, 0.9, fixed=fixed,
+                               fixed_q=3.0, tol=1e-10)
+        finally:
+            explore.DENSE_STATES = saved
+    np.testing.assert_allclose(out[0], out[10_000], atol=1e-7)
+    assert np.all(out[10_000][fixed.reshape(states, n_a)] == 3.0)
+
+
+class _Exp:
+    def __init__(self, action: str, reward: float, terminated: bool) -> None:
+        self.action, self.reward, self.terminated = action, reward, terminated
+
+
+def test_table_cache_is_tables_of_the_model() -> None:
+    """The incremental tables are tables(model) exactly (same entry order, same sums), after
+    every experience and across a clear() with relabelled experiences."""
+    rng = np.random.default_rng(5)
+    acts = ("find", "goto", "pick")
+    m = Model(acts)
+
+    class View:
+        model = m
+        exps: list[_Exp] = []
+        src_labels: list[str] = []
+        dest_labels: list[str] = []
+
+    cache = TableCache()
+    names = [f"s{i}" for i in (7, 2, 9, 4, 11, 0)]  # first appearance != sorted order
+    for step in range(400):
+        if step == 250:  # a split: relabel everything, rebuild the model
+            View.src_labels = [s + ":1" if s == "s2" else s for s in View.src_labels]
+            View.dest_labels = [s + ":0" if s == "s9" else s for s in View.dest_labels]
+            m.clear()
+            for e, s, d in zip(View.exps, View.src_labels, View.dest_labels, strict=True):
+                m.add(s, e.action, e.reward, d, e.terminated)
+        k = min(len(names), 2 + step // 20)
+        s, d = names[int(rng.integers(k))], names[int(rng.integers(k))]
+        e = _Exp(acts[int(rng.integers(3))], float(rng.random() < 0.3) * 0.7, rng.random() < 0.2)
+        View.exps.append(e)
+        View.src_labels.append(s)
+        View.dest_labels.append(d)
+        m.add(s, e.action, e.reward, d, e.terminated)
+        if step % 7 and step < 390:
+            continue  # several experiences between draws, too
+        got, ref = cache.get(View()), tables(m)  # type: ignore[arg-type]
+        assert got.states == ref.states and got.index == ref.index
+        for name in ("n", "r_sum", "term", "rows", "cols", "cnt"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
 
 
 def test_rmax_is_todays_rule(foraging: WorldConfig) -> None:

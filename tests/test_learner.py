@@ -597,3 +597,31 @@ def test_paper_test_grows_the_symbol_only_when_needed(rep: AcquiredRepresentatio
         assert rec.coverage >= task.learning.split.coverage
     else:
         assert rec is None
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_one_row_labels_are_the_vectorised_labels(rep: AcquiredRepresentation, seed: int) -> None:
+    """The learner labels one snapshot per experience by the per-row path
+    (``label_of_row`` / ``RuleList.region_of_row``); it gives the vectorised labels, with splits,
+    missing values (NaN: nothing visible or held) and every operator, relational ones included."""
+    learner, _ = size_learner(rep, seed)
+    assert learner.search_split(len(learner.exps)) is not None
+    space = SNAPSHOT_SPACE
+    held = make_test(space, space.index("held_color"), "!=", 0.0)
+    rel = make_test(space, space.index("color"), "==", 0.0, other=space.index("held_color"))
+    rel_ne = make_test(space, space.index("color"), "!=", 0.0, other=space.index("held_color"))
+    odd = RuleList((Rule((held,), 1), Rule((rel,), 0), Rule((rel_ne,), 1)), 0, space)
+    rep.add_split(rep.label(snap(None, holding=True)), odd)
+    rng = np.random.default_rng(seed)
+    snaps = []
+    for _ in range(300):
+        size = None if rng.random() < 0.2 else float(rng.uniform(100, 400))
+        snaps.append(snap(size, float(rng.uniform(10, 1000)), COLORS[int(rng.integers(4))],
+                          holding=bool(rng.random() < 0.4)))
+    X = rep.features(snaps)
+    assert np.isnan(X).any()
+    want = rep.labels_of_features(X)
+    assert [rep.label_of_row(x) for x in X] == want
+    assert len(set(want)) >= 5
+    for rl in [odd] + [c.rule_list for c in rep.conditions.conditions.values()]:
+        assert [rl.region_of_row(x.tolist()) for x in X] == rl.regions(X).tolist()

@@ -125,13 +125,8 @@ class Condition:
     train: Scores
     held_out: Scores
 
-    @property
-    def action(self) -> str:
-        return self.name.split(".")[0]
-
-    @property
-    def kind(self) -> str:
-        return self.name.split(".")[1]
+    action = property(lambda self: self.name.split(".")[0])  # "find" of "find.pre"
+    kind = property(lambda self: self.name.split(".")[1])  # "pre" of "find.pre"
 
 
 @dataclass
@@ -151,11 +146,10 @@ class Conditions:
         if tuple(self.conditions) != names:
             raise ValueError(f"conditions: expected {list(names)} in this order, "
                              f"got {list(self.conditions)}")
-        # region -> state char tables, for vectorised state strings
-        self._chars = [
-            np.array([CONDITION_CHARS[str(v)] for v in c.rule_list.region_labels])
-            for c in self.conditions.values()
-        ]
+        # region -> state char tables, for vectorised state strings (and one row at a time)
+        self._row_chars = [([CONDITION_CHARS[str(v)] for v in c.rule_list.region_labels],
+                            c.rule_list) for c in self.conditions.values()]
+        self._chars = [np.array(chars) for chars, _ in self._row_chars]
 
     # -- applying ------------------------------------------------------------------------------
     def values(self, snapshot: Any) -> dict[str, str]:
@@ -181,6 +175,10 @@ class Conditions:
         for col in cols[1:]:
             out = np.char.add(out, col)
         return out.tolist()
+
+    def state_of_row(self, x: Sequence[float]) -> str:
+        """:meth:`state_of_features` of one feature row given as Python floats."""
+        return "".join(chars[rl.region_of_row(x)] for chars, rl in self._row_chars)
 
     # -- plain data (the conditions.yaml format) -----------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -87,6 +87,18 @@ class Test:
             return compare(X[:, self.f], self.op, X[:, self.other])
         return compare(X[:, self.f], self.op, self.value)
 
+    def holds(self, x: Sequence[float]) -> bool:
+        """:meth:`mask` of one row given as Python floats (the same answer, NaN included)."""
+        a = x[self.f]
+        b = x[self.other] if self.other is not None else self.value
+        if self.op == "<=":
+            return a <= b
+        if self.op == ">":
+            return a > b
+        if self.op == "==":
+            return a == b
+        return a != b and a == a and b == b  # NaN on either side: False, as compare()
+
     def text(self, space: FeatureSpace) -> str:
         feat = space[self.f]
         if self.other is not None:
@@ -148,6 +160,15 @@ class RuleList:
     space: FeatureSpace = field(compare=False)
 
     # -- evaluation -------------------------------------------------------------------------
+    def region_of_row(self, x: Sequence[float]) -> int:
+        """:meth:`regions` of one row given as Python floats (``x.tolist()``): the index of
+        its first matching rule. The online learner labels one snapshot per experience, where
+        the vectorised path costs more in numpy calls than the comparisons themselves."""
+        for i, r in enumerate(self.rules):
+            if all(t.holds(x) for t in r.tests):
+                return i
+        return len(self.rules)
+
     def regions(self, X: np.ndarray) -> np.ndarray:
         """Index of the first matching rule per row (``len(rules)`` = the default)."""
         X = np.asarray(X, dtype=np.float64)

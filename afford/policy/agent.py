@@ -59,6 +59,9 @@ class Agent:
         self.Q_opt: dict[str, np.ndarray] = {}
         self.Q: dict[str, np.ndarray] = {}
         self.split_version = 0  # bumped by every split / refit (the evaluator's cache key)
+        #: per split version v >= 1, the states split or refit by it (``split_parents[v - 1]``):
+        #: only labels of those states and their descendants (``L:0``, ``L:1:0``, ...) changed
+        self.split_parents: list[tuple[str, ...]] = []
         #: (source label, action) -> indices of its experiences E_{a,s} (for the splitter)
         self.pair_index: dict[tuple[str, str], list[int]] = {}
         self._planners: tuple[PrioritizedSweeping, PrioritizedSweeping] | None = None
@@ -69,8 +72,8 @@ class Agent:
     def label(self, snap: Any) -> tuple[str, np.ndarray | None]:
         """The internal state of a snapshot (and, acquired only, its feature row)."""
         if self.acquired:
-            x = self.rep.features([snap])  # type: ignore[attr-defined]
-            return self.rep.labels_of_features(x)[0], x[0]  # type: ignore[attr-defined]
+            x = self.rep.features([snap])[0]  # type: ignore[attr-defined]
+            return self.rep.label_of_row(x), x  # type: ignore[attr-defined]
         return self.rep.label(snap), None
 
     # -- acting --------------------------------------------------------------------------------

@@ -7,7 +7,10 @@ afford reports). The episodes are the engine's (:func:`afford.episode.run_episod
 
 The simulator is deterministic, so an evaluation episode's return depends only on the greedy
 actions in the internal states it passes through. Each episode remembers those (state, action)
-choices; it is re-simulated only when one of them changed or the representation was split.
+choices; it is re-simulated only when one of them changed, or when a split since changed the
+labels it passed through: a split (or refit) of state L relabels only snapshots labelled L or one
+of L's descendants (``L:0``, ``L:1:0``, ...), so an episode that never passed through one keeps
+every label (the agent's ``split_parents`` names the states of each split version).
 """
 
 from __future__ import annotations
@@ -63,9 +66,19 @@ class Evaluator:
         returns = []
         for i in range(self.task.evaluation.episodes):
             ep = self.cache.get(i)
-            if (ep is None or ep.version != agent.split_version
-                    or any(agent.greedy_action(s) != a for s, a in ep.choices)):
+            if ep is None or not self._still_valid(ep, agent):
                 ep = self._run(agent, i)
                 self.cache[i] = ep
             returns.append(ep.discounted_return)
         return mean_ci(returns)
+
+    @staticmethod
+    def _still_valid(ep: _Episode, agent: Agent) -> bool:
+        """Whether re-simulating the episode would repeat it: its labels and actions hold."""
+        if ep.version != agent.split_version:
+            split = {p for ps in agent.split_parents[ep.version:agent.split_version] for p in ps}
+            prefixes = tuple(p + ":" for p in split)
+            if any(s in split or s.startswith(prefixes) for s, _ in ep.choices):
+                return False
+            ep.version = agent.split_version  # its labels hold under the current splits
+        return all(agent.greedy_action(s) == a for s, a in ep.choices)

@@ -45,21 +45,19 @@ earliest action (:func:`afford.policy.planning.greedy`). The draws use the agent
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from afford.policy.config import LearningConfig
-from afford.policy.model import Model
+from afford.policy.mdp import ExperienceSource, TableCache, Tables, solve, tables
 from afford.policy.planning import greedy
 
 
-class AgentView(Protocol):
+class AgentView(ExperienceSource, Protocol):
     """What an explorer reads from the agent (:class:`afford.policy.agent.Agent`)."""
 
     skills: tuple[str, ...]
-    model: Model
     rng: np.random.Generator
     Q_opt: dict[str, np.ndarray]
     split_version: int
@@ -70,76 +68,6 @@ class AgentView(Protocol):
 
     @property
     def episode_ended(self) -> bool: ...
-
-
-@dataclass
-class Tables:
-    """The model's counts as flat arrays over pairs ``k = state index * n_actions + action``."""
-
-    states: list[str]
-    index: dict[str, int]
-    n_a: int
-    n: np.ndarray            # |E_{a,p}| per pair (0: untried)
-    r_sum: np.ndarray        # sum of rewards per pair
-    term: np.ndarray         # terminated experiences per pair
-    rows: np.ndarray         # pair of each (pair, continuing destination) entry
-    cols: np.ndarray         # destination state index of the entry
-    cnt: np.ndarray          # experiences of the entry
-
-
-def tables(model: Model) -> Tables:
-    """Flatten the model's counts (O(entries))."""
-    states = model.states()
-    index = {s: i for i, s in enumerate(states)}
-    n_a = len(model.actions)
-    a_idx = {a: j for j, a in enumerate(model.actions)}
-    size = len(states) * n_a
-    n, r_sum, term = np.zeros(size), np.zeros(size), np.zeros(size)
-    rows: list[int] = []
-    cols: list[int] = []
-    cnt: list[int] = []
-    for p, a in model.pairs():
-        k = index[p] * n_a + a_idx[a]
-        n[k] = model.count(p, a)
-        r_sum[k] = model.reward_sum(p, a)
-        cont = model.continue_counts(p, a)
-        term[k] = n[k] - sum(cont.values())
-        for q, c in cont.items():
-            rows.append(k)
-            cols.append(index[q])
-            cnt.append(c)
-    return Tables(states, index, n_a, n, r_sum, term, np.asarray(rows, dtype=np.intp),
-                  np.asarray(cols, dtype=np.intp), np.asarray(cnt, dtype=float))
-
-
-def solve(reward: np.ndarray, rows: np.ndarray, cols: np.ndarray, probs: np.ndarray,
-          n_s: int, n_a: int, gamma: float, fixed: np.ndarray | None = None,
-          fixed_q: float = 0.0, v0: np.ndarray | None = None, tol: float = 1e-6,
-          max_iter: int = 10_000) -> np.ndarray:
-    """Q = reward + gamma * sum_q P(q) max_b Q(q, b) by value iteration (eq. 9), Q as (n_s, n_a).
-
-    ``rows`` / ``cols`` / ``probs``: the sparse continuing transitions (pair, destination,
-    probability; each pair's probabilities sum to at most 1, the rest ends the episode).
-    Pairs flagged in ``fixed`` keep the constant ``fixed_q``. Stops when the sup-norm change of V
-    is <= ``tol * (1 - gamma) / gamma`` (V within ``tol`` of the fixed point).
-    """
-    stop = tol * (1.0 - gamma) / gamma if gamma > 0 else np.inf
-    v = reward.reshape(n_s, n_a).max(axis=1) if v0 is None else v0.copy()
-    w = probs
-
-    def sweep(v: np.ndarray) -> np.ndarray:
-        q = reward + gamma * np.bincount(rows, weights=w * v[cols], minlength=n_s * n_a)
-        return q if fixed is None else np.where(fixed, fixed_q, q)
-
-    q = sweep(v)
-    for _ in range(max_iter):
-        v_new = q.reshape(n_s, n_a).max(axis=1)
-        delta = float(np.max(np.abs(v_new - v))) if n_s else 0.0
-        v = v_new
-        q = sweep(v)
-        if delta <= stop:
-            break
-    return q.reshape(n_s, n_a)
 
 
 class Explorer:
@@ -189,6 +117,7 @@ class PosteriorExplorer(Explorer):
         self._q: dict[str, np.ndarray] = {}
         self._v: np.ndarray = np.zeros(0)
         self._key: tuple[int, int] | None = None  # (split version, model size) of the draw
+        self._tables = TableCache()
 
     def _stale(self, agent: AgentView, state: str) -> bool:
         if self._key is None or self._key[0] != agent.split_version:
@@ -227,7 +156,7 @@ class PosteriorExplorer(Explorer):
         return r + agent.gamma * future
 
     def _draw(self, agent: AgentView) -> None:
-        t = tables(agent.model)
+        t = self._tables.get(agent)
         n_s, n_a = len(t.states), t.n_a
         self._key = (agent.split_version, len(agent.model))
         if n_s == 0:
@@ -238,11 +167,15 @@ class PosteriorExplorer(Explorer):
         alpha = self.lc.posterior.prior_count / (n_s + 1)  # per outcome: |S| states + the end
         # Dirichlet draw as normalised Gamma draws: observed continuing destinations, the
         # observed end, and the lumped never-observed outcomes of each pair
-        g_obs = rng.gamma(t.cnt + alpha)
-        g_end = np.where(t.term > 0, rng.gamma(t.term + alpha), 0.0)
-        n_outcomes = np.bincount(t.rows, minlength=pairs) + (t.term > 0)
+        ended = t.term > 0
+        n_outcomes = np.bincount(t.rows, minlength=pairs) + ended
         lump = alpha * (n_s + 1 - n_outcomes)
-        g_lump = np.where(lump > 0, rng.gamma(np.maximum(lump, 1e-300)), 0.0)
+        # one call for the three (the same numbers as three calls in this order)
+        e = len(t.cnt)
+        g = rng.gamma(np.concatenate([t.cnt + alpha, t.term + alpha, np.maximum(lump, 1e-300)]))
+        g_obs = g[:e]
+        g_end = np.where(ended, g[e:e + pairs], 0.0)
+        g_lump = np.where(lump > 0, g[e + pairs:], 0.0)
         total = np.bincount(t.rows, weights=g_obs, minlength=pairs) + g_end + g_lump
         total = np.maximum(total, 1e-300)
         lump_to = rng.integers(n_s + 1, size=pairs)  # a state index, or n_s: the end
@@ -251,11 +184,12 @@ class PosteriorExplorer(Explorer):
         cols = np.concatenate([t.cols, lump_to[to_state]])
         probs = np.concatenate([g_obs / total[t.rows], (g_lump / total)[to_state]])
         reward = self._rewards(agent, t.n, t.r_sum)
+        v0 = self._v if len(self._v) == n_s else None  # the last draw's V seeds the policy
         if self.lc.posterior.untried == "optimistic":  # untried pairs as rmax: R_max / (1 - g)
             q = solve(reward, rows, cols, probs, n_s, n_a, agent.gamma, fixed=t.n == 0,
-                      fixed_q=agent.r_max / (1.0 - agent.gamma))
+                      fixed_q=agent.r_max / (1.0 - agent.gamma), v0=v0)
         else:
-            q = solve(reward, rows, cols, probs, n_s, n_a, agent.gamma)
+            q = solve(reward, rows, cols, probs, n_s, n_a, agent.gamma, v0=v0)
         q.flags.writeable = False
         self._q = {s: q[i] for i, s in enumerate(t.states)}
         self._v = q.max(axis=1)
@@ -307,5 +241,5 @@ def make_explorer(lc: LearningConfig) -> Explorer:
 
 
 __all__: Sequence[str] = ["EXPLORERS", "AgentView", "Explorer", "MBIEExplorer",
-                          "PosteriorExplorer", "RMaxExplorer", "Tables", "make_explorer", "solve",
+                          "PosteriorExplorer", "RMaxExplorer", "TableCache", "Tables", "make_explorer", "solve",
                           "tables"]

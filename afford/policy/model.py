@@ -52,6 +52,9 @@ class Model:
         self._n_total = 0
         self._sorted_states: list[str] | None = []
         self.version = 0  # bumped on every change; lets callers cache derived tables
+        #: bumped by every clear(): (epoch, len(model)) names the model's contents for a cache
+        #: that follows the experiences added since (afford.policy.explore.TableCache)
+        self.epoch: int = getattr(self, "epoch", -1) + 1
 
     def add(self, src: str, action: str, reward: float, dest: str, terminated: bool) -> None:
         """Record one experience e: src(e), act(e), r(e), dest(e) and whether it ended the episode."""

@@ -280,6 +280,7 @@ class Splitter:
         self._fitted[len(self.splits) - 1] = len(self.agent.pair_index[(rec.state, rec.action)])
         self._examined.clear()
         self.agent.split_version += 1
+        self.agent.split_parents.append((rec.state,))
         self.agent.relabel()
         return rec
 
@@ -310,7 +311,7 @@ class Splitter:
         whether any split changed.
         """
         sc = self.agent.task.learning.split
-        changed = False
+        changed: list[str] = []
         for i, rec in enumerate(self.splits):
             if self._parent_count(rec) < self._fitted.get(i, 0) * sc.retry_growth:
                 continue
@@ -341,11 +342,12 @@ class Splitter:
             rec.rule_data = rl.to_dict()
             rec.coverage = cov
             rec.refits += 1
-            changed = True
+            changed.append(rec.state)
         if changed:
             self.agent.split_version += 1
+            self.agent.split_parents.append(tuple(changed))
             self.agent.relabel()
-        return changed
+        return bool(changed)
 
 
 def _score(rec: SplitRecord, bp: Bipartition) -> tuple[float, ...]:

@@ -131,6 +131,16 @@ class AcquiredRepresentation(Representation):
                 labels[r] = f"{state}:{int(p)}"
         return [str(s) for s in labels]
 
+    def label_of_row(self, x: np.ndarray) -> str:
+        """:meth:`labels_of_features` of one feature row (the same label, without numpy's
+        per-call cost: the online learner labels one snapshot per experience)."""
+        row = x.tolist()
+        label = self.conditions.state_of_row(row)
+        for state, rl in self.splits:
+            if label == state:
+                label = f"{state}:{int(rl.region_labels[rl.region_of_row(row)])}"
+        return label
+
     def features(self, snapshots: Iterable[Any]) -> np.ndarray:
         return self._featurize(list(snapshots))
 
