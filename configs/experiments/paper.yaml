@@ -53,7 +53,7 @@ seed_base: 0                         # seeds are seed_base .. seed_base + seeds 
 experiences: null                    # task experiences per train run; null = each task's learning.experiences (300)
 
 labellings:                          # acquired also over conditions from another exploration log, in its own row `acquired@<experiences>`
-  - experiences: 5000                # from 5000 experiences goto.ind is Table 1's visible(x) (from 2000: distance(x) <= 281.6); same world, task, policy, seed
+  - experiences: 5000                # a second log size, its own row; goto.ind: 2000 -> visible(x) (Table 1), 5000 -> distance(x) > 9.30 + an undetermined band (same partition; the drive before gave distance(x) <= 281.6 from 2000); same world, task, policy, seed
     tasks: [forage]                  # the paper's task; the labelling is where its "sudden improvement" shows (measured: unsplit acquired 0.53 vs 0.774)
 
 full:                                # `afford experiment --full`: paper-sized runs (null = keep the value above)
@@ -62,5 +62,5 @@ full:                                # `afford experiment --full`: paper-sized r
   exploration_experiences: 5000      # larger exploration log for the conditions
   figure1_experiences: 5000          # larger sparse log for Figure 1
   labellings:                        # --full learns the main conditions from 5000: the other labelling is the 2000-experience one
-    - experiences: 2000              # goto.ind = distance(x) <= 281.6, the default run's labelling
+    - experiences: 2000              # the default run's labelling (goto.ind = visible(x))
       tasks: [forage]                # the paper's task
