@@ -42,8 +42,18 @@ def write_bytes(path: Path | str, data: bytes) -> Path:
     return atomic_write(path, lambda f: f.write(data), binary=True)
 
 
+#: libyaml's emitter when PyYAML was built with it (3-4x faster on a run's policy.yaml); it
+#: writes the same text as the pure-Python SafeDumper (tests/test_config.py compares them)
+_DUMPER: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+def yaml_text(data: Any, **kwargs: Any) -> str:
+    """``yaml.safe_dump(data, **kwargs)``, through libyaml when available."""
+    return yaml.dump(data, Dumper=_DUMPER, **kwargs)
+
+
 def write_yaml(path: Path | str, data: Any, header: str = "") -> Path:
-    text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True, width=100)
+    text = yaml_text(data, sort_keys=False, allow_unicode=True, width=100)
     return write_text(path, (header + "\n" if header else "") + text)
 
 

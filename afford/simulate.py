@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
 from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
@@ -30,7 +29,7 @@ from rich.table import Table
 from afford.config import dump_config
 from afford.episode import EpisodeEnd, LogSink, SinkBase, Step, run_episode
 from afford.errors import AffordError
-from afford.io import write_yaml
+from afford.io import write_yaml, yaml_text
 from afford.logs import LogWriter
 from afford.logs.foxglove import for_world
 from afford.progress import progress_bar
@@ -151,7 +150,7 @@ def _simulate(world_cfg: Any, task: TaskConfig, run_dir: Path, experiences: int,
     resolved = {"world": dump_config(world_cfg), "task": dump_config(task),
                 "simulate": {"experiences": experiences, "seed": seed, "policy": policy}}
     write_yaml(run_dir / "config.yaml", resolved, header="# resolved config of this simulate run")
-    metadata = run_metadata("simulate", seed, kind.name, yaml.safe_dump(resolved, sort_keys=False),
+    metadata = run_metadata("simulate", seed, kind.name, yaml_text(resolved, sort_keys=False),
                             policy=policy)
     summary = SimulateSummary(skills=kind.skills, path=run_dir / "experiences.mcap")
     world = kind.make(world_cfg)

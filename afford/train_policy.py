@@ -34,14 +34,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from rich.console import Console
 from rich.table import Table
 
 from afford.config import dump_config
 from afford.episode import LogSink, SinkBase, Step, run_episode
 from afford.errors import AffordError
-from afford.io import write_csv, write_json, write_text, write_yaml
+from afford.io import write_csv, write_json, write_text, write_yaml, yaml_text
 from afford.logs import LogWriter
 from afford.logs.foxglove import for_world
 from afford.policy.agent import Agent
@@ -215,7 +214,7 @@ def _train(world: Any, task: TaskConfig, run_dir: Path, rep: Representation,
     t_learn = [0.0]
     t_eval = 0.0
     metadata = run_metadata("train-policy", seed, kind.name,
-                            yaml.safe_dump(resolved, sort_keys=False), representation=rep.name)
+                            yaml_text(resolved, sort_keys=False), representation=rep.name)
     log = (LogWriter(run_dir / "experiences.mcap", metadata=metadata,
                      snapshot_schema=kind.snapshot_schema, skills=kind.skills,
                      foxglove=for_world(world))

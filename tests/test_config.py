@@ -456,3 +456,22 @@ def test_crowding_is_deterministic_and_monotone() -> None:
     assert _world(objects={"count": 8}).crowding() > a
     assert _world(objects={"count": 5}, arena={"width": 5000.0}).crowding() < a
     assert re.match(r"^0\.\d+$", f"{WorldConfig().crowding():.3f}")
+
+
+def test_yaml_text_is_safe_dump() -> None:
+    """afford.io writes YAML through libyaml's emitter when PyYAML has it; the text must be the
+    pure-Python SafeDumper's, byte for byte (run folders are compared byte for byte)."""
+    import yaml
+
+    from afford.io import yaml_text
+
+    data = {"rule": "size(x) <= 250.15 & distance(x) <= 512.174 -> success " * 3,
+            "q": {f"11110011:{i}": [0.1 * i, -1e-9, 1e300, float("inf"), None] for i in range(30)},
+            "unicode": "Ä → σ", "empty": [], "nested": [{"a": True, "b": "yes"}, "null", "1.0"],
+            "multi": "line one\nline two\n"}
+    for kw in ({"sort_keys": False}, {"sort_keys": False, "allow_unicode": True, "width": 100}):
+        assert yaml_text(data, **kw) == yaml.safe_dump(data, **kw)
+    for path in sorted((ROOT / "configs").rglob("*.yaml")):
+        loaded = yaml.safe_load(path.read_text(encoding="utf-8"))
+        assert yaml_text(loaded, sort_keys=False, width=100) == \
+            yaml.safe_dump(loaded, sort_keys=False, width=100), path

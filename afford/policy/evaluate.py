@@ -64,16 +64,17 @@ class Evaluator:
     def evaluate(self, agent: Agent) -> tuple[float, float, float]:
         """Mean discounted return of the greedy policy and its 95% confidence interval."""
         returns = []
+        greedy: dict[str, str] = {}  # state -> greedy action, once per state per evaluation
         for i in range(self.task.evaluation.episodes):
             ep = self.cache.get(i)
-            if ep is None or not self._still_valid(ep, agent):
+            if ep is None or not self._still_valid(ep, agent, greedy):
                 ep = self._run(agent, i)
                 self.cache[i] = ep
             returns.append(ep.discounted_return)
         return mean_ci(returns)
 
     @staticmethod
-    def _still_valid(ep: _Episode, agent: Agent) -> bool:
+    def _still_valid(ep: _Episode, agent: Agent, greedy: dict[str, str]) -> bool:
         """Whether re-simulating the episode would repeat it: its labels and actions hold."""
         if ep.version != agent.split_version:
             split = {p for ps in agent.split_parents[ep.version:agent.split_version] for p in ps}
@@ -81,4 +82,10 @@ class Evaluator:
             if any(s in split or s.startswith(prefixes) for s, _ in ep.choices):
                 return False
             ep.version = agent.split_version  # its labels hold under the current splits
-        return all(agent.greedy_action(s) == a for s, a in ep.choices)
+        for s, a in ep.choices:
+            g = greedy.get(s)
+            if g is None:
+                g = greedy[s] = agent.greedy_action(s)
+            if g != a:
+                return False
+        return True
