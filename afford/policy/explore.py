@@ -112,6 +112,10 @@ class RMaxExplorer(Explorer):
 class PosteriorExplorer(Explorer):
     """PSRL: greedy in one MDP drawn from the posterior (see the module docstring)."""
 
+    #: tolerance of value iteration on a drawn MDP (models above DENSE_STATES states): V within
+    #: this of the drawn MDP's fixed point, as the agent's own planning (Agent.PLAN_TOL)
+    DRAW_TOL = 1e-3
+
     def __init__(self, lc: LearningConfig) -> None:
         super().__init__(lc)
         self._q: dict[str, np.ndarray] = {}
@@ -184,12 +188,15 @@ class PosteriorExplorer(Explorer):
         cols = np.concatenate([t.cols, lump_to[to_state]])
         probs = np.concatenate([g_obs / total[t.rows], (g_lump / total)[to_state]])
         reward = self._rewards(agent, t.n, t.r_sum)
-        v0 = self._v if len(self._v) == n_s else None  # the last draw's V seeds the policy
+        v0 = self._v if len(self._v) == n_s else None  # the last draw's V seeds the solve
+        # a drawn MDP is solved to DRAW_TOL (exactly, by policy iteration, when small): its Q
+        # only picks an action, and the draw's own noise is far larger than 1e-3
         if self.lc.posterior.untried == "optimistic":  # untried pairs as rmax: R_max / (1 - g)
             q = solve(reward, rows, cols, probs, n_s, n_a, agent.gamma, fixed=t.n == 0,
-                      fixed_q=agent.r_max / (1.0 - agent.gamma), v0=v0)
+                      fixed_q=agent.r_max / (1.0 - agent.gamma), v0=v0, tol=self.DRAW_TOL)
         else:
-            q = solve(reward, rows, cols, probs, n_s, n_a, agent.gamma, v0=v0)
+            q = solve(reward, rows, cols, probs, n_s, n_a, agent.gamma, v0=v0,
+                      tol=self.DRAW_TOL)
         q.flags.writeable = False
         self._q = {s: q[i] for i, s in enumerate(t.states)}
         self._v = q.max(axis=1)
