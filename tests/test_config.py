@@ -79,10 +79,11 @@ def test_every_key_commented() -> None:
 def test_shipped_configs_and_defaults_are_valid() -> None:
     """The bounds keep every shipped config and every code default valid."""
     WorldConfig(), TaskConfig(), ConditionsConfig(), GAConfig(), ExperimentConfig()
-    for p in sorted((CONFIGS / "tasks").glob("*.yaml")):
+    for p in sorted((CONFIGS / "tasks").rglob("*.yaml")):  # ablations/ included
         load_task(p)
     load_config(ConditionsConfig, CONFIGS / "conditions.yaml")
-    load_experiment(CONFIGS / "experiments" / "paper.yaml")  # loads every config it names
+    for name in ("paper.yaml", "explorer-choice.yaml"):
+        load_experiment(CONFIGS / "experiments" / name)  # loads every config it names
     # the YAML loader reads the shipped files exactly as yaml.safe_load does
     for p in sorted(CONFIGS.rglob("*.yaml")):
         assert load_yaml(p) == yaml.safe_load(p.read_text()), p

@@ -545,7 +545,9 @@ def test_exploration_bonus_retries_a_penalised_action(foraging: WorldConfig, kin
     from afford.policy.states import build_representation
     from afford.worlds.foraging import KIND
 
-    task = load_task(ROOT / "configs" / "tasks" / "forage-red.yaml").model_copy(deep=True)
+    task = load_task(ROOT / "configs" / "tasks" / "ablations" / "forage-red-rmax.yaml"
+                     ).model_copy(deep=True)
+    assert task.learning.explorer == "rmax"
     task.learning.epsilon = 0.0
     task.learning.bonus_kind = kind  # type: ignore[assignment]
     task.learning.bonus = 0.6

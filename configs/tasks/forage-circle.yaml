@@ -24,10 +24,10 @@ evaluation:                    # Figure 4: greedy policy on fixed episodes that 
 
 learning:
   experiences: 300             # task experiences per run
-  explorer: rmax               # exploration rule, the same for every representation (afford/policy/explore.py): rmax = R-max optimism for untried pairs + the bonus below + epsilon | posterior (forage's default) | mbie; this task's bonus and epsilon were measured with rmax, posterior was not measured here (docs/exploration.md)
-  epsilon: 0.1                 # exploration: share of random actions on top of optimism for untried (state, action) pairs
-  bonus: 0.3                   # exploration: tried pairs get bonus * R_max / sqrt(n(s, a)) when choosing (0.3: an action whose estimate is 0.1 low is still retried until n ~ 10)
-  bonus_kind: count            # count (above) | ucb: bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1)); measured on forage (12 seeds, 150 exps): count reaches 95% on 9/12 at mean 83, ucb 0.3 on 9/12 at mean 91
+  explorer: posterior          # exploration rule, the same for every representation (afford/policy/explore.py): posterior sampling, as forage (rmax = R-max optimism + the bonus below + epsilon | mbie). Measured by `afford experiment configs/experiments/explorer-choice.yaml` (16 seeds, against this task's previous rmax + grouped, configs/tasks/ablations/forage-circle-rmax.yaml): acquired 0.354 (CI 0.228..0.481), shape split on 13/16 seeds, vs rmax + grouped 0.078 (-0.011..0.168), 3/16; discretized:100 0.091 vs 0.090
+  epsilon: 0.0                 # share of uniformly random actions before the explorer chooses: 0 with posterior (its draws explore; the rmax variant used 0.1)
+  bonus: 0.3                   # rmax only: exploration: tried pairs get bonus * R_max / sqrt(n(s, a)) when choosing (0.3: an action whose estimate is 0.1 low is still retried until n ~ 10)
+  bonus_kind: count            # rmax only: count (above) | ucb: bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1)); measured on forage (12 seeds, 150 exps): count reaches 95% on 9/12 at mean 83, ucb 0.3 on 9/12 at mean 91
   posterior:                   # explorer: posterior only (Dirichlet transitions, Beta or Gaussian rewards)
     prior_count: 1.0           # total Dirichlet prior mass over the |S| + 1 outcomes of a pair: one pseudo-experience, so a pair tried n times puts ~1/(n+1) on outcomes never seen
     reward_prior: beta         # beta: Beta(1, 1) on rewards rescaled to [0, 1] (fractional successes) | gaussian: one pseudo-observation at the middle of the reward range, known variance
@@ -40,7 +40,7 @@ learning:
     epsilon: 0.05              # eq. 13/14 threshold; paper: "assigned empirically": half the 0.1 that one step of discounting (1 - gamma) takes off a reward of 1
     min_experiences: 8         # |E_{a,s}| needed before (s, a) is examined: fewer gives spurious blocks of 1-2 experiences
     min_block: 3               # each block (and each side the classifier predicts) must hold this many experiences
-    test: grouped              # grouped (the GA rule list, coverage out-of-fold over whole episodes) for this task: measured with the shipped default experiment (5 seeds), acquired 0.093 with grouped vs 0.057 with the paper test (shape split on 1/5 seeds either way); forage uses paper (docs/splitting.md)
+    test: paper                # paper: the best one-test symbol, coverage in-sample over units (target object x episode), plus a permutation test | grouped: the GA rule list, out-of-fold over episodes (the rmax variant's); measured with the explorer above (explorer-choice.yaml)
     alpha: 0.01                # paper: significance of the max-statistic permutation test (corrected for the search over every feature and threshold); 0.05 split at median 65 but made find splits on 3/8 seeds
     permutations: 999          # paper: permutations of that test (p >= 1/1000): with 199 the Monte Carlo error of p near alpha 0.01 (+-0.007) decided forage-red's colour split
     grow: true                 # paper: when the one-test symbol is significant but short of coverage, try the GA's rule list (ga: below)

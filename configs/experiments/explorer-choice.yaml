@@ -1,0 +1,45 @@
+# Which explorer forage-red and forage-circle ship (picked by measurement over 16 seeds, every
+# representation of a task exploring alike). Each task runs twice: as shipped (explorer:
+# posterior, epsilon 0, split.test: paper, as forage) and with the settings it shipped before
+# (configs/tasks/ablations/*-rmax.yaml: explorer rmax with its bonus and epsilon, split.test
+# grouped). Run: afford experiment configs/experiments/explorer-choice.yaml (258 jobs, ~230 s on
+# 2 cores). The same conditions as the paper experiment (a 2000-experience random log).
+name: explorer-choice                # label of the experiment (summary title)
+
+world: ../world/foraging.yaml        # world of the exploration run and of every train-policy run
+conditions: ../conditions.yaml       # GA settings of learn-conditions
+
+exploration:                         # the `afford simulate` run the conditions are learned from (as paper.yaml)
+  experiences: 2000                  # experiences to log
+  seed: 0                            # seed of the layouts and of the random policy
+  policy: random                     # random | expert
+  task: ../tasks/explore.yaml        # episode rules of exploration
+
+figure1:                             # Figure 1 is the paper experiment's
+  enabled: false                     # no sparse run here
+
+tasks:                               # each task as shipped and as its posterior variant
+  - ../tasks/forage-red.yaml                       # as shipped: posterior sampling + the paper's split test
+  - ../tasks/ablations/forage-red-rmax.yaml        # as shipped before: rmax + grouped
+  - ../tasks/forage-circle.yaml                    # as shipped: posterior sampling + the paper's split test
+  - ../tasks/ablations/forage-circle-rmax.yaml     # as shipped before: rmax + grouped
+
+reference: {}                        # every task's 95% target is its best representation's mean final return
+
+expected_splits:                     # as paper.yaml: the split each task is built to need
+  forage-red: {action: pick, kind: reinforcement, feature: color}            # the colour split by pick's reward
+  forage-red-rmax: {action: pick, kind: reinforcement, feature: color}       # the same
+  forage-circle: {feature: shape}                                            # any split on shape
+  forage-circle-rmax: {feature: shape}                                       # the same
+
+representations:                     # acquired and the baselines that matter for 'best' on these tasks
+  - acquired                         # learned outcome conditions + task-specific splits
+  - expert                           # the hand-designed 5-state space (expert-style here)
+  - discretized:50                   # object attributes binned to 50 mm
+  - discretized:100                  # ... 100 mm (the best baseline on both tasks in paper.yaml's runs)
+
+seeds: 16                            # the issue asks for >= 16 seeds to choose a default
+seed_base: 0                         # seeds 0..15
+experiences: null                    # each task's learning.experiences (forage-red 1000, forage-circle 300)
+
+labellings: []                       # no second labelling
