@@ -32,14 +32,14 @@ import pymunk
 
 from afford.errors import AffordError
 from afford.types import Rng
+from afford.worlds.foraging import chipmunk as cp
 from afford.worlds.foraging.config import WorldConfig
 from afford.worlds.foraging.objects import CAT_OBJECT, CAT_ROBOT, CAT_WALL, WorldObject
 from afford.worlds.foraging.types import Pose, SeenObject, Snapshot
 
 _SONAR_FILTER = pymunk.ShapeFilter(mask=CAT_OBJECT | CAT_WALL)
-# the property setters themselves: skip pymunk's per-attribute setattr guard once per tick
+# the property setter itself: skip pymunk's per-attribute setattr guard (drive: per_step)
 _SET_VELOCITY = pymunk.Body.velocity.fset
-_SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
 #: Radius of the wall segments, mm.
 WALL_RADIUS = 5.0
 #: Robot mass (arbitrary units: only the ratio to the drive's force bounds matters).
@@ -70,6 +70,11 @@ class World:
         self.robot: pymunk.Body = pymunk.Body()
         self.control: pymunk.Body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self._robot_shape: pymunk.Shape | None = None
+        # the C bodies behind robot and control body, and the space's queries (see chipmunk)
+        self._robot_c = cp.body_ptr(self.robot)
+        self._control_c = cp.body_ptr(self.control)
+        self._queries = cp.Queries(self.space)
+        self._driven = cfg.actions.drive == "tick"
         # the robot's pose and gripper point, read from pymunk once per control tick
         self._x = self._y = self._a = self._gx = self._gy = 0.0
         self.objects: dict[int, WorldObject] = {}  # objects lying in the arena
@@ -104,6 +109,7 @@ class World:
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
         self.space.damping = 1.0
+        self._queries = cp.Queries(self.space)
         self.t = 0.0
         self.physics_steps = 0
         self.held = None
@@ -142,6 +148,7 @@ class World:
         rshape.filter = pymunk.ShapeFilter(categories=CAT_ROBOT)
         self.space.add(self.robot, rshape)
         self._robot_shape = rshape
+        self._robot_c = cp.body_ptr(self.robot)
         if tick_drive:
             self._add_drive()
         self._sync_pose()
@@ -214,8 +221,8 @@ class World:
 
     def _sync_pose(self) -> None:
         """Read the robot's pose from pymunk (the sensors use this copy until the next tick)."""
-        p, a = self.robot.position, float(self.robot.angle)
-        x, y = float(p.x), float(p.y)
+        p, a = cp.get_position(self._robot_c), cp.get_angle(self._robot_c)
+        x, y = p.x, p.y
         if a != self._a or x != self._x or y != self._y:
             r = self.cfg.robot.radius
             self._x, self._y, self._a = x, y, a
@@ -250,11 +257,12 @@ class World:
         gear.max_bias = 0.0
         gear.max_force = DRIVE_MARGIN * robot.moment * 2.0 * rc.max_turn_rate / dt
         self.space.add(self.control, pivot, gear)
+        self._control_c = cp.body_ptr(self.control)
 
     def tick(self, v: float, w: float) -> None:
         """Run one control tick: command (v mm/s, w rad/s), clipped to the robot's limits, with
         the drive of ``actions.drive`` (:meth:`_tick_per_step` or :meth:`_tick_driven`)."""
-        if self.cfg.actions.drive == "tick":
+        if self._driven:
             self._tick_driven(v, w)
         else:
             self._tick_per_step(v, w)
@@ -324,19 +332,16 @@ class World:
         rc = self.cfg.robot
         v = max(-rc.max_speed, min(rc.max_speed, v))
         w = max(-rc.max_turn_rate, min(rc.max_turn_rate, w))
-        dt = self.cfg.physics.dt
-        ctrl = self.control
+        ctrl = self._control_c
         half = 0.5 * w * self.tick_dt  # half the turn of this tick
         if v != 0.0:
             a = self._a + half
             s = v * math.sin(half) / half if half != 0.0 else v  # chord length / tick_dt
-            _SET_VELOCITY(ctrl, (s * math.cos(a), s * math.sin(a)))
+            cp.set_velocity(ctrl, (s * math.cos(a), s * math.sin(a)))
         else:
-            _SET_VELOCITY(ctrl, (0.0, 0.0))
-        _SET_ANGULAR_VELOCITY(ctrl, w)
-        step = self.space.step
-        for _ in range(self.steps_per_tick):
-            step(dt)
+            cp.set_velocity(ctrl, (0.0, 0.0))
+        cp.set_angular_velocity(ctrl, w)
+        cp.step(self.space, self.cfg.physics.dt, self.steps_per_tick)
 
     def begin_trace(self) -> None:
         self.trace = [(self.t, self._x, self._y, wrap_angle(self._a))]
@@ -430,14 +435,13 @@ class World:
 
     def _sight_blocked(self, obj: WorldObject, px: float, py: float) -> bool:
         # the object's own shape is in a group of its own, which its sight filter skips
-        return self.space.segment_query_first((px, py), (obj.x, obj.y), 0.0,
-                                              obj.sight_filter) is not None
+        return self._queries.blocked((px, py), (obj.x, obj.y), obj.sight_filter)
 
     def _report(self, obj: WorldObject, bearing: float, gp: tuple[float, float]) -> SeenObject:
         """What the camera reports of ``obj`` (inside the view cone, not occluded)."""
         shape = obj.pm_shape
         assert shape is not None
-        surf = max(0.0, float(shape.point_query(gp).distance))
+        surf = max(0.0, self._queries.distance(shape, gp))
         size = obj.size
         b = bearing
         if self._noisy:
@@ -477,15 +481,15 @@ class World:
         if c is not None and c[0] == key:
             return c[1]
         px, py, a0, r = self._x, self._y, self._a, self.cfg.robot.radius
-        reach, query = sc.range, self.space.segment_query_first
+        reach, query = sc.range, self._queries.segment_alpha
         out = []
         for k in range(sc.count):
             a = a0 + 2.0 * math.pi * k / sc.count
             ca, sa = math.cos(a), math.sin(a)
             start = (px + r * ca, py + r * sa)
             end = (px + (r + reach) * ca, py + (r + reach) * sa)
-            hit = query(start, end, 0.0, _SONAR_FILTER)
-            out.append(round(reach * hit.alpha, 3) if hit is not None else reach)
+            alpha = query(start, end, _SONAR_FILTER)
+            out.append(round(reach * alpha, 3) if alpha is not None else reach)
         ring = tuple(out)
         self._sonar_cache = (key, ring)
         return ring
