@@ -49,11 +49,14 @@ class Experience:
     src_state: str | None = None
     dest_state: str | None = None
 
-    def to_dict(self) -> JSONDict:
+    def to_dict(self, snapshots: bool = True) -> JSONDict:
+        """The JSON record; ``snapshots=False`` puts empty objects where ``src`` and ``dest``
+        go (the log writer encodes each snapshot once and splices it in)."""
         return {
             "episode": self.episode, "step": self.step, "action": self.action,
             "outcome": self.outcome, "degree": self.degree, "reward": self.reward,
-            "src": self.src.to_dict(), "dest": self.dest.to_dict(), "t_start": self.t_start,
+            "src": self.src.to_dict() if snapshots else {},
+            "dest": self.dest.to_dict() if snapshots else {}, "t_start": self.t_start,
             "t_end": self.t_end, "terminated": self.terminated, "truncated": self.truncated,
             "src_state": self.src_state, "dest_state": self.dest_state,
         }

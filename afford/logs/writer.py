@@ -34,7 +34,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any, BinaryIO
 
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType
 
 from afford.errors import LogError
 from afford.logs.foxglove import (
@@ -44,6 +44,7 @@ from afford.logs.foxglove import (
     RunClock,
     schema_data,
 )
+from afford.logs.mcapbatch import BatchWriter, check_layout
 from afford.logs.records import (
     PROFILE,
     TOPIC_EPISODE,
@@ -80,8 +81,9 @@ class LogWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._f: BinaryIO = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         # chunk_size far above chunk_bytes: chunks end where flush() says, after an experience
-        self._w = Writer(self._f, chunk_size=1 << 40, compression=CompressionType.ZSTD,
-                         enable_data_crcs=True)
+        self._w = BatchWriter(self._f, chunk_size=1 << 40, compression=CompressionType.ZSTD,
+                              enable_data_crcs=True)
+        check_layout(self._w)
         self._w.start(profile=PROFILE, library="afford")
         self._channels: dict[str, int] = {}
         for topic, (name, schema) in schemas_for(snapshot_schema, skills).items():
@@ -103,8 +105,10 @@ class LogWriter:
         self._since_flush = 0
         self._last_flush = time.monotonic()
         self._seq = 0
+        self._queue: list[tuple[int, int, int, int, bytes]] = []  # messages of one record
         self.clock = RunClock()
         self._trajectory: tuple[int, int, bytes, JSONDict] | None = None
+        self._last_snapshot: tuple[Any, bytes] | None = None  # the last one encoded
         self.n_experiences = 0
         self.closed = False
         self._signal = 0
@@ -146,15 +150,20 @@ class LogWriter:
 
     # ------------------------------------------------------------------ writing
     def _add(self, topic: str, payload: bytes, t: float) -> None:
+        """Queue a message (stamped now, on the run clock) for the next :meth:`_write`."""
         ns = self.clock.ns(t)
-        self._w.add_message(channel_id=self._channels[topic], log_time=ns,
-                            publish_time=ns, sequence=self._seq, data=payload)
+        self._queue.append((self._channels[topic], ns, ns, self._seq, payload))
         self._seq += 1
         self._pending_bytes += len(payload) + 31
 
     def _add_all(self, messages: list[Message]) -> None:
         for topic, t, payload in messages:
             self._add(topic, payload, t)
+
+    def _write(self) -> None:
+        """Hand the queued messages to the MCAP writer in one call (one record's worth)."""
+        self._w.add_messages(self._queue)
+        self._queue = []
 
     def _open_for(self, what: str) -> None:
         if self.closed:
@@ -167,16 +176,32 @@ class LogWriter:
             hint = " (logs hold finite numbers only: is a config value .inf or .nan?)"
         return LogError(f"{self.path}: {what}: {e}{hint}")
 
+    def _snapshot_json(self, snap: Any, key: str) -> bytes:
+        """``snap`` checked (plain, finite JSON) and encoded; the destination of one experience
+        is the source of the next (the engine's episodes), so each snapshot is done once."""
+        last = self._last_snapshot
+        if last is not None and last[0] is snap:
+            return last[1]
+        d = snap.to_dict()
+        check_plain(d, key)
+        payload = dumps(d)
+        self._last_snapshot = (snap, payload)
+        return payload
+
     def experience(self, exp: Experience) -> None:
         """Write ``exp`` (after the trajectory of the same step, if one is waiting)."""
         self._open_for("experience")
-        d = exp.to_dict()
+        # the experience's own fields; the snapshots are encoded on their own and spliced in
+        # where the placeholders are, byte for byte what dumps(exp.to_dict()) writes
+        d = exp.to_dict(snapshots=False)
         what = f"experience {self.n_experiences} (episode {exp.episode}, step {exp.step})"
         try:
             check_experience(d, self.skills)
-            check_plain(d["src"], "src")
-            check_plain(d["dest"], "dest")
-            payload = dumps(d)
+            src = self._snapshot_json(exp.src, "src")
+            dest = self._snapshot_json(exp.dest, "dest")
+            # strings are escaped in JSON ("\""): the placeholder's text occurs only as itself
+            head, tail = dumps(d).split(_PLACEHOLDERS, 1)
+            payload = b"".join((head, b'"src":', src, b',"dest":', dest, tail))
         except RecordError as e:
             self._trajectory = None
             raise self._bad(what, e) from None
@@ -193,6 +218,7 @@ class LogWriter:
         self._add_all(before)
         self._add(TOPIC_EXPERIENCE, payload, exp.t_end)
         self._add_all(after)
+        self._write()
         self.n_experiences += 1
         self._since_flush += 1
         if (self._since_flush >= self.flush_every or self._pending_bytes >= self.chunk_bytes
@@ -230,12 +256,14 @@ class LogWriter:
         if data["event"] == "start":
             self.clock.start_episode(t)
         self._add(TOPIC_EPISODE, payload, t)
+        self._write()
         fox = self.foxglove
         if fox is not None:
             if data["event"] == "start":
                 self._add_all(fox.episode_start(data.get("layout") or {}, t, self.clock.ns(t)))
             else:
                 self._add_all(fox.episode_end(data, self.clock.ns(t)))
+        self._write()
 
     def flush(self) -> None:
         """Finish the current chunk and push it to the OS (survives kill -9 of this process)."""
@@ -267,6 +295,9 @@ class LogWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_PLACEHOLDERS = b'"src":{},"dest":{}'
 
 
 def _text(v: object) -> str:
