@@ -268,7 +268,14 @@ class World:
             self._tick_per_step(v, w)
         self.physics_steps += self.steps_per_tick
         self.t += self.tick_dt
-        self._sync_pose()
+        # _sync_pose, inlined: this runs every tick
+        robot = self._robot_c
+        p, a = cp.get_position(robot), cp.get_angle(robot)
+        x, y = p.x, p.y
+        if a != self._a or x != self._x or y != self._y:
+            r = self.cfg.robot.radius
+            self._x, self._y, self._a = x, y, a
+            self._gx, self._gy = x + r * math.cos(a), y + r * math.sin(a)
         self.trace.append((self.t, self._x, self._y, wrap_angle(self._a)))
 
     def _tick_per_step(self, v: float, w: float) -> None:
@@ -330,7 +337,8 @@ class World:
         step still moves it with the previous command): a 20 ms actuator lag at the shipped dt.
         """
         rc = self.cfg.robot
-        v = max(-rc.max_speed, min(rc.max_speed, v))
+        if v != 0.0:
+            v = max(-rc.max_speed, min(rc.max_speed, v))
         w = max(-rc.max_turn_rate, min(rc.max_turn_rate, w))
         ctrl = self._control_c
         half = 0.5 * w * self.tick_dt  # half the turn of this tick
