@@ -512,3 +512,66 @@ def test_same_seed_gives_the_same_log_bytes_whatever_the_pace(tmp_path: Path,
                  progress=False)
     fast = (tmp_path / "fast" / "experiences.mcap").read_bytes()
     assert fast == (tmp_path / "slow" / "experiences.mcap").read_bytes()
+
+
+# ---------------------------------------------------------------------------- the fast paths
+def test_batch_writer_writes_what_add_message_writes() -> None:
+    """BatchWriter.add_messages: the same bytes as mcap's add_message, message by message
+    (also when a small chunk size ends chunks inside a batch)."""
+    import io
+    import random
+
+    from mcap.writer import CompressionType, Writer
+
+    from afford.logs.mcapbatch import BatchWriter
+
+    rnd = random.Random(3)
+    batches = [[(rnd.randint(1, 3), rnd.randint(0, 10**12), rnd.randint(0, 10**12), seq,
+                 rnd.randbytes(rnd.randint(0, 3000))) for seq in range(rnd.randint(1, 6))]
+               for _ in range(60)]
+    for chunk_size in (1 << 40, 4096):
+        files = []
+        for batched in (False, True):
+            out = io.BytesIO()
+            w = (BatchWriter if batched else Writer)(out, chunk_size=chunk_size,
+                                                     compression=CompressionType.ZSTD,
+                                                     enable_data_crcs=True)
+            w.start(profile="afford", library="afford")
+            sid = w.register_schema(name="s", encoding="jsonschema", data=b"{}")
+            for topic in ("/a", "/b", "/c"):
+                w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+            for k, batch in enumerate(batches):
+                if batched:
+                    w.add_messages(batch)  # type: ignore[attr-defined]
+                else:
+                    for c, t, p, s, d in batch:
+                        w.add_message(channel_id=c, log_time=t, publish_time=p, sequence=s,
+                                      data=d)
+                if k % 7 == 6:
+                    w.flush()
+            w.finish()
+            files.append(out.getvalue())
+        assert files[0] == files[1]
+
+
+def test_experience_payload_is_its_json(tmp_path: Path, small_log: Path) -> None:
+    """The writer splices each snapshot's JSON (encoded once) into its experience: the payload
+    is dumps(exp.to_dict()) whatever the strings hold, and whether or not src is the last dest."""
+    import dataclasses
+
+    from mcap.reader import make_reader
+
+    from afford.logs.records import dumps
+
+    e1, e2, e3 = _experiences(small_log)
+    odd = dataclasses.replace(e3, action='x"src":{},"dest":{}\\', src_state='"dest":{}',
+                              src=e1.dest, dest=e1.src)
+    exps = [e1, e2, e3, odd, e1]
+    p = tmp_path / "splice.mcap"
+    with LogWriter(p, handle_signals=False) as w:
+        for e in exps:
+            w.experience(e)
+    with open(p, "rb") as f:
+        payloads = [m.data for _, c, m in make_reader(f).iter_messages(log_time_order=False)
+                    if c.topic == TOPIC_EXPERIENCE]
+    assert payloads == [dumps(e.to_dict()) for e in exps]

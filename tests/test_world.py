@@ -385,3 +385,37 @@ def test_goto_detours_out_of_a_wedge_with_the_tick_drive(foraging: WorldConfig,
     res = run_action(world, "goto")
     assert res.outcome == "failure" and res.t_end - res.t_start >= cfg.actions.goto_timeout - 0.11
     assert world.observe(2) is not None  # ... with its target still in view
+
+
+def test_chipmunk_helpers_match_pymunk(foraging: WorldConfig) -> None:
+    """afford.worlds.foraging.chipmunk calls Chipmunk's C functions directly: the same results
+    as the pymunk calls they replace, bit for bit (steps, segment and point queries)."""
+    from afford.worlds.foraging import chipmunk as cp
+    from afford.worlds.foraging.arena import _SONAR_FILTER
+
+    worlds = [World(foraging), World(foraging)]
+    for w in worlds:
+        w.reset(np.random.default_rng(5))
+    rng = np.random.default_rng(6)
+    dt, n = foraging.physics.dt, worlds[0].steps_per_tick
+    for _ in range(150):
+        v, om = float(rng.uniform(-100, 400)), float(rng.uniform(-1.5, 1.5))
+        for w in worlds:
+            w.control.velocity = (v * math.cos(w.robot.angle), v * math.sin(w.robot.angle))
+            w.control.angular_velocity = om
+        for _ in range(n):
+            worlds[0].space.step(dt)
+        cp.step(worlds[1].space, dt, n)
+        a, b = worlds[0].robot, worlds[1].robot
+        assert (a.position, a.angle, a.velocity) == (b.position, b.angle, b.velocity)
+    w = worlds[1]
+    q = cp.Queries(w.space)
+    for _ in range(200):
+        p0 = tuple(float(c) for c in rng.uniform(-100, 3100, 2))
+        p1 = tuple(float(c) for c in rng.uniform(-100, 3100, 2))
+        hit = w.space.segment_query_first(p0, p1, 0.0, _SONAR_FILTER)
+        assert q.segment_alpha(p0, p1, _SONAR_FILTER) == (hit.alpha if hit else None)
+        for o in w.objects.values():
+            assert q.blocked(p0, p1, o.sight_filter) == (
+                w.space.segment_query_first(p0, p1, 0.0, o.sight_filter) is not None)
+            assert q.distance(o.pm_shape, p0) == o.pm_shape.point_query(p0).distance

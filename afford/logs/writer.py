@@ -30,6 +30,7 @@ import os
 import signal
 import threading
 import time
+from itertools import repeat
 from pathlib import Path
 from types import FrameType
 from typing import Any, BinaryIO
@@ -231,10 +232,13 @@ class LogWriter:
                    events: list[JSONDict] | None = None) -> None:
         """The pose trace of one step; written with that step's :meth:`experience`."""
         self._open_for("trajectory")
-        data: JSONDict = {
+        cols = tuple(zip(*trace, strict=True)) if trace else ((), (), (), ())
+        n = len(trace)
+        data: JSONDict = {  # the samples rounded to what the log keeps (map: no Python loop)
             "episode": episode, "step": step, "action": action,
-            "t": [round(p[0], 6) for p in trace], "x": [round(p[1], 2) for p in trace],
-            "y": [round(p[2], 2) for p in trace], "theta": [round(p[3], 5) for p in trace]}
+            "t": list(map(round, cols[0], repeat(6, n))), "x": list(map(round, cols[1], repeat(2, n))),
+            "y": list(map(round, cols[2], repeat(2, n))),
+            "theta": list(map(round, cols[3], repeat(5, n)))}
         if events is not None:
             data["events"] = events
         try:
