@@ -49,7 +49,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color as PbColor
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
-from foxglove_schemas_protobuf.KeyValuePair_pb2 import KeyValuePair
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.Log_pb2 import Log as PbLog
 from foxglove_schemas_protobuf.Point3_pb2 import Point3
@@ -191,9 +190,11 @@ class FoxgloveChannels:
             tri.indices.extend(_fan(len(ring)))
         else:
             e.lines.append(self._line(pts, color, OBJECT_LINE))
-        e.metadata.extend(KeyValuePair(key=str(k), value=str(v)) for k, v in obj.items())
+        add_pair = e.metadata.add  # in place (extend would copy each pair once more)
+        for k, v in obj.items():
+            add_pair(key=str(k), value=str(v))
         if held:
-            e.metadata.append(KeyValuePair(key="held", value="true"))
+            add_pair(key="held", value="true")
         return e
 
     def episode_start(self, layout: JSONDict, t: float, ns: int) -> list[Message]:
@@ -271,14 +272,17 @@ class FoxgloveChannels:
             base = clock.base
             ns = clock.ns
             ns(ts[-1])  # the clock's end; the samples' stamps below are what ns(t) gives
+            sin, cos = math.sin, math.cos
             for t, x, y, a in zip(ts, xs, ys, th, strict=True):
                 tf = add(parent_frame_id=WORLD_FRAME, child_frame_id=ROBOT_FRAME)
-                tf.timestamp.seconds, tf.timestamp.nanos = divmod(max(0, round((base + t) * 1e9)),
-                                                                  1_000_000_000)
-                tf.translation.x = x * s
-                tf.translation.y = y * s
-                tf.rotation.z = math.sin(a / 2.0)
-                tf.rotation.w = math.cos(a / 2.0)
+                # each sub-message fetched once (every attribute access builds a wrapper)
+                stamp, move, turn = tf.timestamp, tf.translation, tf.rotation
+                stamp.seconds, stamp.nanos = divmod(max(0, round((base + t) * 1e9)),
+                                                    1_000_000_000)
+                move.x = x * s
+                move.y = y * s
+                turn.z = sin(a / 2.0)
+                turn.w = cos(a / 2.0)
             before.append((TOPIC_TF, ts[0], tfs.SerializeToString()))
             before += self._events(trajectory.get("events") or [], ts[-1], ns(ts[-1]))
         e = experience
