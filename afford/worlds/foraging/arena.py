@@ -26,6 +26,7 @@ the per-tick pose copy.
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 import pymunk
@@ -40,6 +41,7 @@ from afford.worlds.foraging.types import Pose, SeenObject, Snapshot
 _SONAR_FILTER = pymunk.ShapeFilter(mask=CAT_OBJECT | CAT_WALL)
 # the property setter itself: skip pymunk's per-attribute setattr guard (drive: per_step)
 _SET_VELOCITY = pymunk.Body.velocity.fset
+_BOUND_ID = operator.itemgetter(0, 1)  # closest_visible's order: lower bound, then id
 #: Radius of the wall segments, mm.
 WALL_RADIUS = 5.0
 #: Robot mass (arbitrary units: only the ratio to the drive's force bounds matters).
@@ -266,6 +268,25 @@ class World:
             self._tick_driven(v, w)
         else:
             self._tick_per_step(v, w)
+        self._end_tick()
+
+    def hold(self, ticks: int) -> None:
+        """``ticks`` control ticks of the command (0, 0) (pick, drop hold still): what as many
+        ``tick(0.0, 0.0)`` do; under ``drive: tick`` the command is set once (setting a
+        kinematic body's velocity again to the same value changes nothing in Chipmunk)."""
+        if not self._driven:
+            for _ in range(ticks):
+                self.tick(0.0, 0.0)
+            return
+        cp.set_velocity(self._control_c, (0.0, 0.0))
+        cp.set_angular_velocity(self._control_c, 0.0)
+        space, dt, n = self.space, self.cfg.physics.dt, self.steps_per_tick
+        for _ in range(ticks):
+            cp.step(space, dt, n)
+            self._end_tick()
+
+    def _end_tick(self) -> None:
+        """A tick's bookkeeping: clocks, the pose read from pymunk, the trace sample."""
         self.physics_steps += self.steps_per_tick
         self.t += self.tick_dt
         # _sync_pose, inlined: this runs every tick
@@ -379,9 +400,10 @@ class World:
     def closest_visible(self) -> SeenObject | None:
         """``camera()[0]`` (or None), computing only as many objects as it takes.
 
-        Objects in range are taken in order of a lower bound on their surface distance (centre
-        distance minus bounding radius); once that bound exceeds the best exact distance no
-        later one can be closer. Same result as ``camera()``, bit for bit (tested).
+        Objects in range and inside the view cone are taken in order of a lower bound on their
+        surface distance (centre distance minus bounding radius); once that bound exceeds the
+        best exact distance no later one can be closer. Same result as ``camera()``, bit for
+        bit (tested); each object is judged as :meth:`observe` judges it.
         """
         seen = self._cached_camera()
         if seen is None and self._noisy:  # noise draws follow camera()'s order: use it as is
@@ -390,19 +412,27 @@ class World:
             return seen[0] if seen else None
         cam = self.cfg.camera
         gx, gy = self._gx, self._gy
-        px, py, rng_ = self._x, self._y, cam.range
-        lower: list[tuple[float, int]] = []  # (lower bound of surface distance, object id)
+        px, py, theta, rng_, half = self._x, self._y, self._a, cam.range, cam.fov / 2.0
+        hypot, atan2, pi, turn = math.hypot, math.atan2, math.pi, 2 * math.pi
+        # (lower bound of surface distance, id, object, bearing) of the objects in the cone
+        cands: list[tuple[float, int, WorldObject, float]] = []
         for o, ox, oy, rad in self._objs:
-            if math.hypot(ox - px, oy - py) <= rng_:
-                lower.append((math.hypot(ox - gx, oy - gy) - rad - 1e-6, o.id))
-        lower.sort()
+            dx, dy = ox - px, oy - py
+            if hypot(dx, dy) > rng_:
+                continue
+            b = (atan2(dy, dx) - theta + pi) % turn - pi
+            if abs(b) <= half:
+                cands.append((hypot(ox - gx, oy - gy) - rad - 1e-6, o.id, o, b))
+        cands.sort(key=_BOUND_ID)
         best: SeenObject | None = None
-        for bound, oid in lower:
+        for bound, _, o, b in cands:
             if best is not None and bound > best.distance + 1e-3:
                 break
-            o = self.observe(oid)
-            if o is not None and (best is None or (o.distance, o.id) < (best.distance, best.id)):
-                best = o
+            if self._occluded(o, px, py):
+                continue
+            seen_o = self._report(o, b, (gx, gy))
+            if best is None or (seen_o.distance, seen_o.id) < (best.distance, best.id):
+                best = seen_o
         return best
 
     def observe(self, object_id: int) -> SeenObject | None:

@@ -143,9 +143,7 @@ def _detour(world: World, deadline: float) -> None:
 
 
 def _hold_still(world: World, duration: float) -> None:
-    n = max(1, round(duration / world.tick_dt))
-    for _ in range(n):
-        world.tick(0.0, 0.0)
+    world.hold(max(1, round(duration / world.tick_dt)))
 
 
 def run_action(world: World, action: str) -> ActionResult:
