@@ -91,6 +91,10 @@ class World:
         # place (find) does not change it
         self._occ_key: tuple[float, float, int] = (math.nan, math.nan, -1)
         self._occ: dict[int, bool] = {}
+        # the objects in camera range from (x, y) with the objects of _version, and the
+        # direction to each (atan2): turning in place (find) does not change them either
+        self._polar_key: tuple[float, float, int] = (math.nan, math.nan, -1)
+        self._polar: list[tuple[WorldObject, float, float, float, float]] = []
         #: (object, x, y, bounding radius) of the objects in the arena, in insertion order
         self._objs: list[tuple[WorldObject, float, float, float]] = []
         self._version = 0  # bumped whenever objects are added or removed
@@ -412,15 +416,12 @@ class World:
             return seen[0] if seen else None
         cam = self.cfg.camera
         gx, gy = self._gx, self._gy
-        px, py, theta, rng_, half = self._x, self._y, self._a, cam.range, cam.fov / 2.0
-        hypot, atan2, pi, turn = math.hypot, math.atan2, math.pi, 2 * math.pi
+        px, py, theta, half = self._x, self._y, self._a, cam.fov / 2.0
+        hypot, pi, turn = math.hypot, math.pi, 2 * math.pi
         # (lower bound of surface distance, id, object, bearing) of the objects in the cone
         cands: list[tuple[float, int, WorldObject, float]] = []
-        for o, ox, oy, rad in self._objs:
-            dx, dy = ox - px, oy - py
-            if hypot(dx, dy) > rng_:
-                continue
-            b = (atan2(dy, dx) - theta + pi) % turn - pi
+        for o, ox, oy, rad, direction in self._in_range():
+            b = (direction - theta + pi) % turn - pi
             if abs(b) <= half:
                 cands.append((hypot(ox - gx, oy - gy) - rad - 1e-6, o.id, o, b))
         cands.sort(key=_BOUND_ID)
@@ -490,19 +491,28 @@ class World:
         return SeenObject(id=obj.id, color=obj.color, shape=obj.shape, size=size,
                           distance=round(surf, 3), bearing=round(wrap_angle(b), 6))
 
+    def _in_range(self) -> list[tuple[WorldObject, float, float, float, float]]:
+        """(object, x, y, bounding radius, direction from the robot) of the objects within
+        camera range, in insertion order; remembered per robot position."""
+        px, py = self._x, self._y
+        key = (px, py, self._version)
+        if key != self._polar_key:
+            rng_, hypot, atan2 = self.cfg.camera.range, math.hypot, math.atan2
+            self._polar = [(o, ox, oy, rad, atan2(oy - py, ox - px))
+                           for o, ox, oy, rad in self._objs if hypot(ox - px, oy - py) <= rng_]
+            self._polar_key = key
+        return self._polar
+
     def _camera(self) -> tuple[SeenObject, ...]:
         # A dozen objects: plain float arithmetic beats numpy's per-call overhead here. Objects
         # are reported in insertion order (the order noise is drawn in), then sorted.
         cam = self.cfg.camera
         px, py, theta = self._x, self._y, self._a
-        half, rng_ = cam.fov / 2.0, cam.range
+        half = cam.fov / 2.0
         gp = (self._gx, self._gy)
         seen: list[SeenObject] = []
-        for o, ox, oy, _ in self._objs:
-            dx, dy = ox - px, oy - py
-            if math.hypot(dx, dy) > rng_:
-                continue
-            b = (math.atan2(dy, dx) - theta + math.pi) % (2 * math.pi) - math.pi
+        for o, _, _, _, direction in self._in_range():
+            b = (direction - theta + math.pi) % (2 * math.pi) - math.pi
             if abs(b) > half or self._occluded(o, px, py):
                 continue
             seen.append(self._report(o, b, gp))
