@@ -575,3 +575,26 @@ def test_experience_payload_is_its_json(tmp_path: Path, small_log: Path) -> None
         payloads = [m.data for _, c, m in make_reader(f).iter_messages(log_time_order=False)
                     if c.topic == TOPIC_EXPERIENCE]
     assert payloads == [dumps(e.to_dict()) for e in exps]
+
+
+def test_dumps_plain_rejects_what_check_plain_rejects() -> None:
+    """The writer's snapshot check (encode, then the full walk only where the text could hold
+    a number out of range) gives check_plain's verdict and message."""
+    import math
+
+    from afford.logs.records import RecordError, check_plain, dumps, dumps_plain
+
+    good = [{"a": [1e15, -1e15, 2**63 - 1, -(2**63) + 1, 1e-300, 123456789012345.6]},
+            {"s": "1234567890123456789e+5", "b": True, "n": None}]
+    for v in good:
+        check_plain(v, "src")
+        assert dumps_plain(v, "src") == dumps(v)
+    bad = [1e15 * (1 + 1e-15), 1e16, -2e15, 1e300, 2**63, -(2**63), math.inf, -math.inf,
+           math.nan, object()]
+    for x in bad:
+        v = {"pose": {"x": 1.0, "y": [0.5, x]}}
+        with pytest.raises(RecordError) as want:
+            check_plain(v, "src")
+        with pytest.raises(RecordError) as got:
+            dumps_plain(v, "src")
+        assert str(got.value) == str(want.value) and "src.pose.y[1]" in str(got.value)

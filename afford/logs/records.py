@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -143,6 +144,28 @@ def loads(data: bytes) -> Any:
 def dumps(data: Any) -> bytes:
     """Strict, compact JSON (raises ``ValueError`` on NaN / Infinity)."""
     return json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
+
+
+#: What a number outside +-1e15 (a float) or +-2**63 (an int) looks like in Python's JSON: a
+#: float from 1e16 on is spelled with an exponent ("1e+16"), one in [1e15, 1e16) and an int
+#: from 1e15 on with 16 or more digits in a row.
+_BIG_NUMBER = re.compile(rb"\d{16}|[eE]\+")
+
+
+def dumps_plain(v: Any, key: str) -> bytes:
+    """``dumps(v)`` of a record a world's own type wrote (a snapshot's ``to_dict``: string keys,
+    JSON types), with :func:`check_plain`'s verdict on its numbers: JSON encoding rejects NaN,
+    Infinity and non-JSON types, and a number out of range can only be where the encoded text
+    has :data:`_BIG_NUMBER`; either way the full walk names the first bad key."""
+    try:
+        out = dumps(v)
+    except (ValueError, TypeError, RecursionError):
+        out = b""
+    if not out or _BIG_NUMBER.search(out):
+        check_plain(v, key)
+        if not out:  # check_plain found nothing: a value only JSON rejects (a cycle, ...)
+            raise RecordError(key, "not encodable as JSON")
+    return out
 
 
 def check_plain(v: Any, key: str) -> None:

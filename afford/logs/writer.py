@@ -54,9 +54,9 @@ from afford.logs.records import (
     RecordError,
     check_episode,
     check_experience,
-    check_plain,
     check_trajectory,
     dumps,
+    dumps_plain,
     schemas_for,
 )
 from afford.types import Experience, JSONDict
@@ -178,14 +178,13 @@ class LogWriter:
         return LogError(f"{self.path}: {what}: {e}{hint}")
 
     def _snapshot_json(self, snap: Any, key: str) -> bytes:
-        """``snap`` checked (plain, finite JSON) and encoded; the destination of one experience
-        is the source of the next (the engine's episodes), so each snapshot is done once."""
+        """``snap`` checked (finite numbers in range: :func:`dumps_plain`; its keys and types
+        are its type's own ``to_dict``) and encoded; the destination of one experience is the
+        source of the next (the engine's episodes), so each snapshot is done once."""
         last = self._last_snapshot
         if last is not None and last[0] is snap:
             return last[1]
-        d = snap.to_dict()
-        check_plain(d, key)
-        payload = dumps(d)
+        payload = dumps_plain(snap.to_dict(), key)
         self._last_snapshot = (snap, payload)
         return payload
 

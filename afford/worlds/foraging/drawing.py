@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from afford.types import JSONDict
-from afford.worlds.drawing import Color, Extent, RobotPose, Strip, circle, closed
+from afford.worlds.drawing import Color, Extent, RobotPose, Strip, circle
 from afford.worlds.foraging.config import WorldConfig
 from afford.worlds.foraging.objects import WorldObject
 
@@ -73,7 +73,8 @@ class ForagingDrawing:
         return float(config.robot.radius)
 
     def outline(self, obj: JSONDict) -> np.ndarray:
-        return closed(np.array(_object(obj).outline(), dtype=float))
+        pts = _object(obj).outline()
+        return np.array([*pts, pts[0]], dtype=float)  # closed, as closed() does (no vstack)
 
     def radius(self, obj: JSONDict) -> float:
         return _object(obj).radius
