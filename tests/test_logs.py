@@ -598,3 +598,21 @@ def test_dumps_plain_rejects_what_check_plain_rejects() -> None:
         with pytest.raises(RecordError) as got:
             dumps_plain(v, "src")
         assert str(got.value) == str(want.value) and "src.pose.y[1]" in str(got.value)
+
+
+def test_dumps_is_strict_compact_json() -> None:
+    """records.dumps (a C encoder built once, rebuilt every 4096 records) writes what
+    json.dumps(separators=(",", ":"), allow_nan=False) writes, and refuses what it refuses."""
+    import json
+    import math
+
+    from afford.logs.records import dumps
+
+    values = [{"a": [1.5, 2e-05, -0.0, 10**18, True, None, "é\"\\\n"], "ü": {"x": {}}},
+              {"t": [], "k": ({"y": 1e300},)}, {}]
+    for k in range(5000):
+        v = values[k % len(values)]
+        assert dumps(v) == json.dumps(v, separators=(",", ":"), allow_nan=False).encode()
+    for bad in (math.nan, math.inf, object()):
+        with pytest.raises((ValueError, TypeError)):
+            dumps({"a": [bad]})

@@ -20,6 +20,7 @@ import json
 import math
 import re
 from collections.abc import Callable, Sequence
+from json.encoder import c_make_encoder, encode_basestring_ascii  # type: ignore[attr-defined]
 from typing import Any
 
 from afford.types import Experience, JSONDict
@@ -141,8 +142,35 @@ def loads(data: bytes) -> Any:
         raise RecordError("", f"not valid JSON ({str(e)[:80]})") from None
 
 
+def _not_json(o: Any) -> Any:
+    raise TypeError(f"Object of type {type(o).__name__} is not JSON serializable")
+
+
+class _Encoder:
+    """``json.dumps(d, separators=(",", ":"), allow_nan=False)`` of a dict, by the same C
+    encoder ``json.dumps`` builds for every call, built once: it remembers encoded keys, and a
+    record's keys repeat. Rebuilt every 4096 records so that the key memo stays small. No
+    circular-reference markers: records are trees (a cycle is a ``RecursionError``)."""
+
+    def __init__(self) -> None:
+        self._c: Any = None
+        self._uses = 0
+
+    def __call__(self, data: dict) -> bytes:
+        if self._uses % 4096 == 0:
+            self._c = c_make_encoder(None, _not_json, encode_basestring_ascii, None, ":", ",",
+                                     False, False, False)
+        self._uses += 1
+        return "".join(self._c(data, 0)).encode()
+
+
+_encode = _Encoder() if c_make_encoder is not None else None
+
+
 def dumps(data: Any) -> bytes:
     """Strict, compact JSON (raises ``ValueError`` on NaN / Infinity)."""
+    if _encode is not None and type(data) is dict:
+        return _encode(data)
     return json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
 
 
