@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from collections.abc import Callable, Sequence
 from json.encoder import c_make_encoder, encode_basestring_ascii  # type: ignore[attr-defined]
 from typing import Any
@@ -176,20 +175,27 @@ def dumps(data: Any) -> bytes:
 
 #: What a number outside +-1e15 (a float) or +-2**63 (an int) looks like in Python's JSON: a
 #: float from 1e16 on is spelled with an exponent ("1e+16"), one in [1e15, 1e16) and an int
-#: from 1e15 on with 16 or more digits in a row.
-_BIG_NUMBER = re.compile(rb"\d{16}|[eE]\+")
+#: from 1e15 on with 16 or more digits in a row (found as 16 zeros once every digit is a zero;
+#: faster than a regular expression).
+_ZERO_DIGITS = bytes.maketrans(b"123456789", b"000000000")
+_SIXTEEN_DIGITS = b"0" * 16
+
+
+def _maybe_big(text: bytes) -> bool:
+    """Whether ``text`` (Python's JSON) could hold a number outside the log's range."""
+    return b"e+" in text or b"E+" in text or _SIXTEEN_DIGITS in text.translate(_ZERO_DIGITS)
 
 
 def dumps_plain(v: Any, key: str) -> bytes:
     """``dumps(v)`` of a record a world's own type wrote (a snapshot's ``to_dict``: string keys,
     JSON types), with :func:`check_plain`'s verdict on its numbers: JSON encoding rejects NaN,
-    Infinity and non-JSON types, and a number out of range can only be where the encoded text
-    has :data:`_BIG_NUMBER`; either way the full walk names the first bad key."""
+    Infinity and non-JSON types, and a number out of range only where :func:`_maybe_big` says
+    so; either way the full walk names the first bad key."""
     try:
         out = dumps(v)
     except (ValueError, TypeError, RecursionError):
         out = b""
-    if not out or _BIG_NUMBER.search(out):
+    if not out or _maybe_big(out):
         check_plain(v, key)
         if not out:  # check_plain found nothing: a value only JSON rejects (a cycle, ...)
             raise RecordError(key, "not encodable as JSON")
