@@ -22,6 +22,11 @@ def triangle_vertices(side: float) -> list[tuple[float, float]]:
                                                           math.pi / 2 + 4 * math.pi / 3)]
 
 
+#: (cos, sin) of the 24 outline points of a circle, k * 15 degrees (computed once).
+_CIRCLE_24 = tuple((math.cos(2 * math.pi * k / 24), math.sin(2 * math.pi * k / 24))
+                   for k in range(24))
+
+
 @dataclass
 class WorldObject:
     """A pickable (or too large to pick) object lying in the arena.
@@ -77,8 +82,7 @@ class WorldObject:
         """World-frame outline polygon (for drawing); circles approximated by 24 points."""
         if self.shape == "circle":
             r = self.size / 2.0
-            return [(self.x + r * math.cos(2 * math.pi * k / 24), self.y + r * math.sin(2 * math.pi * k / 24))
-                    for k in range(24)]
+            return [(self.x + r * c, self.y + r * s) for c, s in _CIRCLE_24]
         if self.shape == "square":
             h = self.size / 2.0
             local = [(-h, -h), (h, -h), (h, h), (-h, h)]
