@@ -188,13 +188,15 @@ class LogWriter:
         self._last_snapshot = (snap, payload)
         return payload
 
+    def _what(self, exp: Experience) -> str:
+        return f"experience {self.n_experiences} (episode {exp.episode}, step {exp.step})"
+
     def experience(self, exp: Experience) -> None:
         """Write ``exp`` (after the trajectory of the same step, if one is waiting)."""
         self._open_for("experience")
         # the experience's own fields; the snapshots are encoded on their own and spliced in
         # where the placeholders are, byte for byte what dumps(exp.to_dict()) writes
         d = exp.to_dict(snapshots=False)
-        what = f"experience {self.n_experiences} (episode {exp.episode}, step {exp.step})"
         try:
             check_experience(d, self.skills)
             src = self._snapshot_json(exp.src, "src")
@@ -204,11 +206,11 @@ class LogWriter:
             payload = b"".join((head, b'"src":', src, b',"dest":', dest, tail))
         except RecordError as e:
             self._trajectory = None
-            raise self._bad(what, e) from None
+            raise self._bad(self._what(exp), e) from None
         traj, self._trajectory = self._trajectory, None
         if traj is not None and (traj[0], traj[1]) != (exp.episode, exp.step):
             raise ValueError(f"{self.path}: the trajectory waiting is of episode {traj[0]} "
-                             f"step {traj[1]}, not of {what}")
+                             f"step {traj[1]}, not of {self._what(exp)}")
         before: list[Message] = []
         after: list[Message] = []
         if self.foxglove is not None:

@@ -77,6 +77,9 @@ class World:
         self._control_c = cp.body_ptr(self.control)
         self._queries = cp.Queries(self.space)
         self._driven = cfg.actions.drive == "tick"
+        # each sonar beam's direction relative to the heading, 2 pi k / count
+        self._beam_turns = tuple(2.0 * math.pi * k / cfg.sonar.count
+                                 for k in range(cfg.sonar.count))
         # the robot's pose and gripper point, read from pymunk once per control tick
         self._x = self._y = self._a = self._gx = self._gy = 0.0
         self.objects: dict[int, WorldObject] = {}  # objects lying in the arena
@@ -530,13 +533,13 @@ class World:
             return c[1]
         px, py, a0, r = self._x, self._y, self._a, self.cfg.robot.radius
         reach, query = sc.range, self._queries.segment_alpha
+        far, cos, sin = r + reach, math.cos, math.sin
         out = []
-        for k in range(sc.count):
-            a = a0 + 2.0 * math.pi * k / sc.count
-            ca, sa = math.cos(a), math.sin(a)
-            start = (px + r * ca, py + r * sa)
-            end = (px + (r + reach) * ca, py + (r + reach) * sa)
-            alpha = query(start, end, _SONAR_FILTER)
+        for turn in self._beam_turns:
+            a = a0 + turn
+            ca, sa = cos(a), sin(a)
+            alpha = query((px + r * ca, py + r * sa), (px + far * ca, py + far * sa),
+                          _SONAR_FILTER)
             out.append(round(reach * alpha, 3) if alpha is not None else reach)
         ring = tuple(out)
         self._sonar_cache = (key, ring)
