@@ -419,3 +419,26 @@ def test_chipmunk_helpers_match_pymunk(foraging: WorldConfig) -> None:
             assert q.blocked(p0, p1, o.sight_filter) == (
                 w.space.segment_query_first(p0, p1, 0.0, o.sight_filter) is not None)
             assert q.distance(o.pm_shape, p0) == o.pm_shape.point_query(p0).distance
+
+
+@pytest.mark.parametrize("drive", ["tick", "per_step"])
+def test_hold_is_ticks_of_no_command(foraging: WorldConfig, drive: str) -> None:
+    """World.hold(n) (pick and drop holding still) is n ticks of (0, 0), bit for bit, also
+    right after driving (the drive's one-step lag) and pushed against a wall."""
+    cfg = foraging.model_copy(update={"actions": foraging.actions.model_copy(
+        update={"drive": drive})})
+    worlds = [World(cfg), World(cfg)]
+    for w in worlds:
+        w.reset(np.random.default_rng(8))
+        w.place_robot(cfg.robot.radius + 20.0, 1500.0, math.pi)  # facing the left wall
+        w.begin_trace()
+    for v, om in ((400.0, 0.3), (400.0, -1.5), (0.0, 1.5)):
+        for w in worlds:
+            w.tick(v, om)
+        worlds[0].hold(7)
+        for _ in range(7):
+            worlds[1].tick(0.0, 0.0)
+    a, b = worlds
+    assert a.trace == b.trace and len(a.trace) == 25
+    assert (a.t, a.physics_steps, a.pose, a.robot.velocity) == \
+        (b.t, b.physics_steps, b.pose, b.robot.velocity)
