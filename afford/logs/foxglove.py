@@ -156,6 +156,7 @@ class FoxgloveChannels:
         self._in_arena: dict[int, JSONDict] = {}
         self._robot: SceneEntity | None = None
         self._arenas: dict[tuple[Any, ...], SceneEntity] = {}
+        self._log_line = PbLog()  # step(): one log message, refilled
 
     # ------------------------------------------------------------------ scene
     def _line(self, points: np.ndarray, color: Iterable[int], thickness: float) -> LinePrimitive:
@@ -274,7 +275,8 @@ class FoxgloveChannels:
             ns(ts[-1])  # the clock's end; the samples' stamps below are what ns(t) gives
             sin, cos = math.sin, math.cos
             for t, x, y, a in zip(ts, xs, ys, th, strict=True):
-                tf = add(parent_frame_id=WORLD_FRAME, child_frame_id=ROBOT_FRAME)
+                tf = add()  # fields set as attributes: faster than keyword arguments
+                tf.parent_frame_id, tf.child_frame_id = WORLD_FRAME, ROBOT_FRAME
                 # each sub-message fetched once (every attribute access builds a wrapper)
                 stamp, move, turn = tf.timestamp, tf.translation, tf.rotation
                 stamp.seconds, stamp.nanos = divmod(max(0, round((base + t) * 1e9)),
@@ -287,8 +289,11 @@ class FoxgloveChannels:
             before += self._events(trajectory.get("events") or [], ts[-1], ns(ts[-1]))
         e = experience
         ok = e["outcome"] == "success"
-        line = PbLog(level=PbLog.INFO if ok else PbLog.WARNING, name=LOG_NAME,
-                     message=step_line(e))
+        line = self._log_line  # one message, cleared and refilled: cheaper than a new one
+        line.Clear()
+        line.level = PbLog.INFO if ok else PbLog.WARNING
+        line.name = LOG_NAME
+        line.message = step_line(e)
         _stamp(line.timestamp, clock.ns(e["t_end"]))
         return before, [(TOPIC_LOG, e["t_end"], line.SerializeToString())]
 
