@@ -1,6 +1,6 @@
 """Benchmark: `simulate` throughput vs bare pymunk stepping the same bodies, and peak memory.
 
-Run: python bench/simulate.py [--experiences N] [--repeat K] [--no-memory]
+Run: python bench/simulate.py [--experiences N] [--repeat K] [--no-memory] [--breakdown]
 
 Prints experiences/s under both drives (``actions.drive: per_step``, the shipped default, and
 ``tick``; docs/foraging.md, "Motion") and their ratio, and, for the same number of physics steps in the same space (robot, its
@@ -34,6 +34,7 @@ import math
 import tempfile
 import time
 import tracemalloc
+from itertools import repeat
 from pathlib import Path
 from typing import Any
 
@@ -97,7 +98,10 @@ def bare_c_steps(cfg: Any, steps: int) -> float:
     return time.process_time() - t0
 
 
-def json_parts(log_path: Path, skills: tuple[str, ...], repeat: int) -> dict[str, float]:
+_ROUNDING = (("t", 6), ("x", 2), ("y", 2), ("theta", 5))  # the writer's, per column
+
+
+def json_parts(log_path: Path, skills: tuple[str, ...], runs: int) -> dict[str, float]:
     """CPU seconds of the JSON channels' parts, redone on a run's records as the writer does
     them: snapshot dicts (each snapshot once), checks, JSON encoding, and the MCAP records and
     chunks of the payloads (written with the writer's settings)."""
@@ -119,11 +123,16 @@ def json_parts(log_path: Path, skills: tuple[str, ...], repeat: int) -> dict[str
     records = heads + log.trajectories + log.episodes
     clock = time.process_time
     out: dict[str, list[float]] = {}
-    for _ in range(max(1, repeat)):
+    for _ in range(max(1, runs)):
         t: dict[str, float] = {}
         t0 = clock()
         dicts = [s.to_dict() for s in snaps]
         t["snapshot dicts (to_dict, each snapshot once)"] = clock() - t0
+        t0 = clock()
+        for tr in log.trajectories:  # the writer's rounding of a trace's columns
+            n = len(tr["t"])
+            [list(map(round, tr[c], repeat(p, n))) for c, p in _ROUNDING]
+        t["trajectory samples rounded (t, x, y, theta)"] = clock() - t0
         t0 = clock()
         for h in heads:
             check_experience(h, skills)
@@ -245,6 +254,9 @@ def main() -> None:
             print("  the JSON channels' parts, redone on the run's records:")
             for label, sec in parts.items():
                 print(f"    {label:<56} {sec / n * 1e6:6.1f}")
+            rest = (j - a) - sum(parts.values())
+            print(f"    {'the rest (writer, sink and stage Python; run setup)':<56} "
+                  f"{rest / n * 1e6:6.1f}")
         if args.no_memory:
             return
         for m in (1000, 10000):
