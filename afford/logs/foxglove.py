@@ -49,7 +49,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color as PbColor
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
-from foxglove_schemas_protobuf.KeyValuePair_pb2 import KeyValuePair
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.Log_pb2 import Log as PbLog
 from foxglove_schemas_protobuf.Point3_pb2 import Point3
@@ -157,6 +156,7 @@ class FoxgloveChannels:
         self._in_arena: dict[int, JSONDict] = {}
         self._robot: SceneEntity | None = None
         self._arenas: dict[tuple[Any, ...], SceneEntity] = {}
+        self._log_line = PbLog()  # step(): one log message, refilled
 
     # ------------------------------------------------------------------ scene
     def _line(self, points: np.ndarray, color: Iterable[int], thickness: float) -> LinePrimitive:
@@ -191,9 +191,11 @@ class FoxgloveChannels:
             tri.indices.extend(_fan(len(ring)))
         else:
             e.lines.append(self._line(pts, color, OBJECT_LINE))
-        e.metadata.extend(KeyValuePair(key=str(k), value=str(v)) for k, v in obj.items())
+        add_pair = e.metadata.add  # in place (extend would copy each pair once more)
+        for k, v in obj.items():
+            add_pair(key=str(k), value=str(v))
         if held:
-            e.metadata.append(KeyValuePair(key="held", value="true"))
+            add_pair(key="held", value="true")
         return e
 
     def episode_start(self, layout: JSONDict, t: float, ns: int) -> list[Message]:
@@ -271,20 +273,27 @@ class FoxgloveChannels:
             base = clock.base
             ns = clock.ns
             ns(ts[-1])  # the clock's end; the samples' stamps below are what ns(t) gives
+            sin, cos = math.sin, math.cos
             for t, x, y, a in zip(ts, xs, ys, th, strict=True):
-                tf = add(parent_frame_id=WORLD_FRAME, child_frame_id=ROBOT_FRAME)
-                tf.timestamp.seconds, tf.timestamp.nanos = divmod(max(0, round((base + t) * 1e9)),
-                                                                  1_000_000_000)
-                tf.translation.x = x * s
-                tf.translation.y = y * s
-                tf.rotation.z = math.sin(a / 2.0)
-                tf.rotation.w = math.cos(a / 2.0)
+                tf = add()  # fields set as attributes: faster than keyword arguments
+                tf.parent_frame_id, tf.child_frame_id = WORLD_FRAME, ROBOT_FRAME
+                # each sub-message fetched once (every attribute access builds a wrapper)
+                stamp, move, turn = tf.timestamp, tf.translation, tf.rotation
+                stamp.seconds, stamp.nanos = divmod(max(0, round((base + t) * 1e9)),
+                                                    1_000_000_000)
+                move.x = x * s
+                move.y = y * s
+                turn.z = sin(a / 2.0)
+                turn.w = cos(a / 2.0)
             before.append((TOPIC_TF, ts[0], tfs.SerializeToString()))
             before += self._events(trajectory.get("events") or [], ts[-1], ns(ts[-1]))
         e = experience
         ok = e["outcome"] == "success"
-        line = PbLog(level=PbLog.INFO if ok else PbLog.WARNING, name=LOG_NAME,
-                     message=step_line(e))
+        line = self._log_line  # one message, cleared and refilled: cheaper than a new one
+        line.Clear()
+        line.level = PbLog.INFO if ok else PbLog.WARNING
+        line.name = LOG_NAME
+        line.message = step_line(e)
         _stamp(line.timestamp, clock.ns(e["t_end"]))
         return before, [(TOPIC_LOG, e["t_end"], line.SerializeToString())]
 

@@ -17,10 +17,19 @@ boolean, got 'false'``.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from afford.logs.strictjson import (
+    MAX_INT,
+    MAX_MAGNITUDE,
+    RecordError,
+    check_plain,
+    got,
+)
+from afford.logs.strictjson import dumps as dumps
+from afford.logs.strictjson import dumps_plain as dumps_plain
+from afford.logs.strictjson import loads as loads
 from afford.types import Experience, JSONDict
 
 SCHEMA_VERSION = "1"
@@ -34,8 +43,6 @@ NOUNS = {TOPIC_EXPERIENCE: "experience", TOPIC_TRAJECTORY: "trajectory",
          TOPIC_EPISODE: "episode event"}
 PLURALS = {TOPIC_EXPERIENCE: "experiences", TOPIC_TRAJECTORY: "trajectories",
            TOPIC_EPISODE: "episode events"}
-MAX_MAGNITUDE = 1e15
-MAX_INT = 2**63
 
 _NUM = {"type": "number"}
 #: Placeholder for a world's snapshot schema (``WorldKind.snapshot_schema``).
@@ -96,108 +103,6 @@ def schemas_for(snapshot_schema: JSONDict | None = None,
     if skills is not None:
         exp["action"] = {"type": "string", "enum": list(skills)}
     return {k: (v[0], v[1]) for k, v in out.items()}
-
-
-class RecordError(ValueError):
-    """One record breaks its schema: ``key`` (a path like ``src.pose.x``) and the problem."""
-
-    def __init__(self, key: str, problem: str) -> None:
-        super().__init__(f"key '{key}': {problem}" if key else problem)
-        self.key = key
-        self.problem = problem
-
-
-def got(v: Any) -> str:
-    """A value as it appears in a message: JSON spelling, strings quoted, short."""
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, dict):
-        return "an object"
-    if isinstance(v, list):
-        return "an array"
-    if isinstance(v, float) and not math.isfinite(v):
-        return "NaN" if math.isnan(v) else ("Infinity" if v > 0 else "-Infinity")
-    text = repr(v)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-# ----------------------------------------------------------------------------- strict JSON
-def _no_constant(token: str) -> Any:
-    raise RecordError("", f"not strict JSON: {token} is not a number")
-
-
-def loads(data: bytes) -> Any:
-    """Parse a payload as strict JSON (``NaN`` / ``Infinity`` are errors)."""
-    try:
-        return json.loads(data, parse_constant=_no_constant)
-    except RecordError:
-        raise
-    except RecursionError:
-        raise RecordError("", "not valid JSON: nested too deeply") from None
-    except (ValueError, TypeError) as e:  # JSONDecodeError, UnicodeDecodeError
-        raise RecordError("", f"not valid JSON ({str(e)[:80]})") from None
-
-
-def dumps(data: Any) -> bytes:
-    """Strict, compact JSON (raises ``ValueError`` on NaN / Infinity)."""
-    return json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
-
-
-def check_plain(v: Any, key: str) -> None:
-    """Every number in ``v`` (nested) finite and in range; only JSON types.
-
-    The writer calls this on every snapshot: a first walk without key paths accepts the usual,
-    valid value; only a value it rejects is walked again to name the first bad key."""
-    if not _is_plain(v):
-        _raise_first_problem(v, key)
-
-
-def _is_plain(v: Any) -> bool:
-    stack = [v]
-    while stack:
-        x = stack.pop()
-        if isinstance(x, bool) or x is None or isinstance(x, str):
-            continue
-        if isinstance(x, float):
-            if not -MAX_MAGNITUDE <= x <= MAX_MAGNITUDE:
-                return False
-        elif isinstance(x, int):
-            if not -MAX_INT < x < MAX_INT:
-                return False
-        elif isinstance(x, dict):
-            if not all(isinstance(kk, str) for kk in x):
-                return False
-            stack.extend(x.values())
-        elif isinstance(x, list | tuple):
-            stack.extend(x)
-        else:
-            return False
-    return True
-
-
-def _raise_first_problem(v: Any, key: str) -> None:
-    stack: list[tuple[Any, str]] = [(v, key)]
-    while stack:
-        x, k = stack.pop()
-        if isinstance(x, bool) or x is None or isinstance(x, str):
-            continue
-        if isinstance(x, float):
-            if not -MAX_MAGNITUDE <= x <= MAX_MAGNITUDE:
-                raise RecordError(k, f"expected a finite number within +-1e15, got {got(x)}")
-        elif isinstance(x, int):
-            if not -MAX_INT < x < MAX_INT:
-                raise RecordError(k, f"expected an integer within +-2**63, got {got(x)}")
-        elif isinstance(x, dict):
-            for kk, vv in reversed(x.items()):  # reversed: the first problem is reported
-                if not isinstance(kk, str):
-                    raise RecordError(k, f"object key {got(kk)} is not a string")
-                stack.append((vv, f"{k}.{kk}" if k else kk))
-        elif isinstance(x, list | tuple):
-            stack.extend((x[i], f"{k}[{i}]") for i in range(len(x) - 1, -1, -1))
-        else:
-            raise RecordError(k, f"expected a JSON value, got {type(x).__name__}")
 
 
 # ----------------------------------------------------------------------------- field checks

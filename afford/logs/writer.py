@@ -30,11 +30,12 @@ import os
 import signal
 import threading
 import time
+from itertools import repeat
 from pathlib import Path
 from types import FrameType
 from typing import Any, BinaryIO
 
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType
 
 from afford.errors import LogError
 from afford.logs.foxglove import (
@@ -44,6 +45,7 @@ from afford.logs.foxglove import (
     RunClock,
     schema_data,
 )
+from afford.logs.mcapbatch import BatchWriter, check_layout
 from afford.logs.records import (
     PROFILE,
     TOPIC_EPISODE,
@@ -52,9 +54,9 @@ from afford.logs.records import (
     RecordError,
     check_episode,
     check_experience,
-    check_plain,
     check_trajectory,
     dumps,
+    dumps_plain,
     schemas_for,
 )
 from afford.types import Experience, JSONDict
@@ -80,8 +82,9 @@ class LogWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._f: BinaryIO = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         # chunk_size far above chunk_bytes: chunks end where flush() says, after an experience
-        self._w = Writer(self._f, chunk_size=1 << 40, compression=CompressionType.ZSTD,
-                         enable_data_crcs=True)
+        self._w = BatchWriter(self._f, chunk_size=1 << 40, compression=CompressionType.ZSTD,
+                              enable_data_crcs=True)
+        check_layout(self._w)
         self._w.start(profile=PROFILE, library="afford")
         self._channels: dict[str, int] = {}
         for topic, (name, schema) in schemas_for(snapshot_schema, skills).items():
@@ -103,8 +106,10 @@ class LogWriter:
         self._since_flush = 0
         self._last_flush = time.monotonic()
         self._seq = 0
+        self._queue: list[tuple[int, int, int, int, bytes]] = []  # messages of one record
         self.clock = RunClock()
         self._trajectory: tuple[int, int, bytes, JSONDict] | None = None
+        self._last_snapshot: tuple[Any, bytes] | None = None  # the last one encoded
         self.n_experiences = 0
         self.closed = False
         self._signal = 0
@@ -146,15 +151,20 @@ class LogWriter:
 
     # ------------------------------------------------------------------ writing
     def _add(self, topic: str, payload: bytes, t: float) -> None:
+        """Queue a message (stamped now, on the run clock) for the next :meth:`_write`."""
         ns = self.clock.ns(t)
-        self._w.add_message(channel_id=self._channels[topic], log_time=ns,
-                            publish_time=ns, sequence=self._seq, data=payload)
+        self._queue.append((self._channels[topic], ns, ns, self._seq, payload))
         self._seq += 1
         self._pending_bytes += len(payload) + 31
 
     def _add_all(self, messages: list[Message]) -> None:
         for topic, t, payload in messages:
             self._add(topic, payload, t)
+
+    def _write(self) -> None:
+        """Hand the queued messages to the MCAP writer in one call (one record's worth)."""
+        self._w.add_messages(self._queue)
+        self._queue = []
 
     def _open_for(self, what: str) -> None:
         if self.closed:
@@ -167,23 +177,40 @@ class LogWriter:
             hint = " (logs hold finite numbers only: is a config value .inf or .nan?)"
         return LogError(f"{self.path}: {what}: {e}{hint}")
 
+    def _snapshot_json(self, snap: Any, key: str) -> bytes:
+        """``snap`` checked (finite numbers in range: :func:`dumps_plain`; its keys and types
+        are its type's own ``to_dict``) and encoded; the destination of one experience is the
+        source of the next (the engine's episodes), so each snapshot is done once."""
+        last = self._last_snapshot
+        if last is not None and last[0] is snap:
+            return last[1]
+        payload = dumps_plain(snap.to_dict(), key)
+        self._last_snapshot = (snap, payload)
+        return payload
+
+    def _what(self, exp: Experience) -> str:
+        return f"experience {self.n_experiences} (episode {exp.episode}, step {exp.step})"
+
     def experience(self, exp: Experience) -> None:
         """Write ``exp`` (after the trajectory of the same step, if one is waiting)."""
         self._open_for("experience")
-        d = exp.to_dict()
-        what = f"experience {self.n_experiences} (episode {exp.episode}, step {exp.step})"
+        # the experience's own fields; the snapshots are encoded on their own and spliced in
+        # where the placeholders are, byte for byte what dumps(exp.to_dict()) writes
+        d = exp.to_dict(snapshots=False)
         try:
             check_experience(d, self.skills)
-            check_plain(d["src"], "src")
-            check_plain(d["dest"], "dest")
-            payload = dumps(d)
+            src = self._snapshot_json(exp.src, "src")
+            dest = self._snapshot_json(exp.dest, "dest")
+            # strings are escaped in JSON ("\""): the placeholder's text occurs only as itself
+            head, tail = dumps(d).split(_PLACEHOLDERS, 1)
+            payload = b"".join((head, b'"src":', src, b',"dest":', dest, tail))
         except RecordError as e:
             self._trajectory = None
-            raise self._bad(what, e) from None
+            raise self._bad(self._what(exp), e) from None
         traj, self._trajectory = self._trajectory, None
         if traj is not None and (traj[0], traj[1]) != (exp.episode, exp.step):
             raise ValueError(f"{self.path}: the trajectory waiting is of episode {traj[0]} "
-                             f"step {traj[1]}, not of {what}")
+                             f"step {traj[1]}, not of {self._what(exp)}")
         before: list[Message] = []
         after: list[Message] = []
         if self.foxglove is not None:
@@ -193,6 +220,7 @@ class LogWriter:
         self._add_all(before)
         self._add(TOPIC_EXPERIENCE, payload, exp.t_end)
         self._add_all(after)
+        self._write()
         self.n_experiences += 1
         self._since_flush += 1
         if (self._since_flush >= self.flush_every or self._pending_bytes >= self.chunk_bytes
@@ -205,10 +233,13 @@ class LogWriter:
                    events: list[JSONDict] | None = None) -> None:
         """The pose trace of one step; written with that step's :meth:`experience`."""
         self._open_for("trajectory")
-        data: JSONDict = {
+        cols = tuple(zip(*trace, strict=True)) if trace else ((), (), (), ())
+        n = len(trace)
+        data: JSONDict = {  # the samples rounded to what the log keeps (map: no Python loop)
             "episode": episode, "step": step, "action": action,
-            "t": [round(p[0], 6) for p in trace], "x": [round(p[1], 2) for p in trace],
-            "y": [round(p[2], 2) for p in trace], "theta": [round(p[3], 5) for p in trace]}
+            "t": list(map(round, cols[0], repeat(6, n))), "x": list(map(round, cols[1], repeat(2, n))),
+            "y": list(map(round, cols[2], repeat(2, n))),
+            "theta": list(map(round, cols[3], repeat(5, n)))}
         if events is not None:
             data["events"] = events
         try:
@@ -230,12 +261,14 @@ class LogWriter:
         if data["event"] == "start":
             self.clock.start_episode(t)
         self._add(TOPIC_EPISODE, payload, t)
+        self._write()
         fox = self.foxglove
         if fox is not None:
             if data["event"] == "start":
                 self._add_all(fox.episode_start(data.get("layout") or {}, t, self.clock.ns(t)))
             else:
                 self._add_all(fox.episode_end(data, self.clock.ns(t)))
+        self._write()
 
     def flush(self) -> None:
         """Finish the current chunk and push it to the OS (survives kill -9 of this process)."""
@@ -267,6 +300,9 @@ class LogWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_PLACEHOLDERS = b'"src":{},"dest":{}'
 
 
 def _text(v: object) -> str:

@@ -26,20 +26,22 @@ the per-tick pose copy.
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 import pymunk
 
 from afford.errors import AffordError
 from afford.types import Rng
+from afford.worlds.foraging import chipmunk as cp
 from afford.worlds.foraging.config import WorldConfig
 from afford.worlds.foraging.objects import CAT_OBJECT, CAT_ROBOT, CAT_WALL, WorldObject
 from afford.worlds.foraging.types import Pose, SeenObject, Snapshot
 
 _SONAR_FILTER = pymunk.ShapeFilter(mask=CAT_OBJECT | CAT_WALL)
-# the property setters themselves: skip pymunk's per-attribute setattr guard once per tick
+# the property setter itself: skip pymunk's per-attribute setattr guard (drive: per_step)
 _SET_VELOCITY = pymunk.Body.velocity.fset
-_SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
+_BOUND_ID = operator.itemgetter(0, 1)  # closest_visible's order: lower bound, then id
 #: Radius of the wall segments, mm.
 WALL_RADIUS = 5.0
 #: Robot mass (arbitrary units: only the ratio to the drive's force bounds matters).
@@ -70,6 +72,14 @@ class World:
         self.robot: pymunk.Body = pymunk.Body()
         self.control: pymunk.Body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self._robot_shape: pymunk.Shape | None = None
+        # the C bodies behind robot and control body, and the space's queries (see chipmunk)
+        self._robot_c = cp.body_ptr(self.robot)
+        self._control_c = cp.body_ptr(self.control)
+        self._queries = cp.Queries(self.space)
+        self._driven = cfg.actions.drive == "tick"
+        # each sonar beam's direction relative to the heading, 2 pi k / count
+        self._beam_turns = tuple(2.0 * math.pi * k / cfg.sonar.count
+                                 for k in range(cfg.sonar.count))
         # the robot's pose and gripper point, read from pymunk once per control tick
         self._x = self._y = self._a = self._gx = self._gy = 0.0
         self.objects: dict[int, WorldObject] = {}  # objects lying in the arena
@@ -84,6 +94,10 @@ class World:
         # place (find) does not change it
         self._occ_key: tuple[float, float, int] = (math.nan, math.nan, -1)
         self._occ: dict[int, bool] = {}
+        # the objects in camera range from (x, y) with the objects of _version, and the
+        # direction to each (atan2): turning in place (find) does not change them either
+        self._polar_key: tuple[float, float, int] = (math.nan, math.nan, -1)
+        self._polar: list[tuple[WorldObject, float, float, float, float]] = []
         #: (object, x, y, bounding radius) of the objects in the arena, in insertion order
         self._objs: list[tuple[WorldObject, float, float, float]] = []
         self._version = 0  # bumped whenever objects are added or removed
@@ -104,6 +118,7 @@ class World:
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
         self.space.damping = 1.0
+        self._queries = cp.Queries(self.space)
         self.t = 0.0
         self.physics_steps = 0
         self.held = None
@@ -142,6 +157,7 @@ class World:
         rshape.filter = pymunk.ShapeFilter(categories=CAT_ROBOT)
         self.space.add(self.robot, rshape)
         self._robot_shape = rshape
+        self._robot_c = cp.body_ptr(self.robot)
         if tick_drive:
             self._add_drive()
         self._sync_pose()
@@ -214,8 +230,8 @@ class World:
 
     def _sync_pose(self) -> None:
         """Read the robot's pose from pymunk (the sensors use this copy until the next tick)."""
-        p, a = self.robot.position, float(self.robot.angle)
-        x, y = float(p.x), float(p.y)
+        p, a = cp.get_position(self._robot_c), cp.get_angle(self._robot_c)
+        x, y = p.x, p.y
         if a != self._a or x != self._x or y != self._y:
             r = self.cfg.robot.radius
             self._x, self._y, self._a = x, y, a
@@ -250,17 +266,44 @@ class World:
         gear.max_bias = 0.0
         gear.max_force = DRIVE_MARGIN * robot.moment * 2.0 * rc.max_turn_rate / dt
         self.space.add(self.control, pivot, gear)
+        self._control_c = cp.body_ptr(self.control)
 
     def tick(self, v: float, w: float) -> None:
         """Run one control tick: command (v mm/s, w rad/s), clipped to the robot's limits, with
         the drive of ``actions.drive`` (:meth:`_tick_per_step` or :meth:`_tick_driven`)."""
-        if self.cfg.actions.drive == "tick":
+        if self._driven:
             self._tick_driven(v, w)
         else:
             self._tick_per_step(v, w)
+        self._end_tick()
+
+    def hold(self, ticks: int) -> None:
+        """``ticks`` control ticks of the command (0, 0) (pick, drop hold still): what as many
+        ``tick(0.0, 0.0)`` do; under ``drive: tick`` the command is set once (setting a
+        kinematic body's velocity again to the same value changes nothing in Chipmunk)."""
+        if not self._driven:
+            for _ in range(ticks):
+                self.tick(0.0, 0.0)
+            return
+        cp.set_velocity(self._control_c, (0.0, 0.0))
+        cp.set_angular_velocity(self._control_c, 0.0)
+        space, dt, n = self.space, self.cfg.physics.dt, self.steps_per_tick
+        for _ in range(ticks):
+            cp.step(space, dt, n)
+            self._end_tick()
+
+    def _end_tick(self) -> None:
+        """A tick's bookkeeping: clocks, the pose read from pymunk, the trace sample."""
         self.physics_steps += self.steps_per_tick
         self.t += self.tick_dt
-        self._sync_pose()
+        # _sync_pose, inlined: this runs every tick
+        robot = self._robot_c
+        p, a = cp.get_position(robot), cp.get_angle(robot)
+        x, y = p.x, p.y
+        if a != self._a or x != self._x or y != self._y:
+            r = self.cfg.robot.radius
+            self._x, self._y, self._a = x, y, a
+            self._gx, self._gy = x + r * math.cos(a), y + r * math.sin(a)
         self.trace.append((self.t, self._x, self._y, wrap_angle(self._a)))
 
     def _tick_per_step(self, v: float, w: float) -> None:
@@ -322,21 +365,19 @@ class World:
         step still moves it with the previous command): a 20 ms actuator lag at the shipped dt.
         """
         rc = self.cfg.robot
-        v = max(-rc.max_speed, min(rc.max_speed, v))
+        if v != 0.0:
+            v = max(-rc.max_speed, min(rc.max_speed, v))
         w = max(-rc.max_turn_rate, min(rc.max_turn_rate, w))
-        dt = self.cfg.physics.dt
-        ctrl = self.control
+        ctrl = self._control_c
         half = 0.5 * w * self.tick_dt  # half the turn of this tick
         if v != 0.0:
             a = self._a + half
             s = v * math.sin(half) / half if half != 0.0 else v  # chord length / tick_dt
-            _SET_VELOCITY(ctrl, (s * math.cos(a), s * math.sin(a)))
+            cp.set_velocity(ctrl, (s * math.cos(a), s * math.sin(a)))
         else:
-            _SET_VELOCITY(ctrl, (0.0, 0.0))
-        _SET_ANGULAR_VELOCITY(ctrl, w)
-        step = self.space.step
-        for _ in range(self.steps_per_tick):
-            step(dt)
+            cp.set_velocity(ctrl, (0.0, 0.0))
+        cp.set_angular_velocity(ctrl, w)
+        cp.step(self.space, self.cfg.physics.dt, self.steps_per_tick)
 
     def begin_trace(self) -> None:
         self.trace = [(self.t, self._x, self._y, wrap_angle(self._a))]
@@ -366,9 +407,10 @@ class World:
     def closest_visible(self) -> SeenObject | None:
         """``camera()[0]`` (or None), computing only as many objects as it takes.
 
-        Objects in range are taken in order of a lower bound on their surface distance (centre
-        distance minus bounding radius); once that bound exceeds the best exact distance no
-        later one can be closer. Same result as ``camera()``, bit for bit (tested).
+        Objects in range and inside the view cone are taken in order of a lower bound on their
+        surface distance (centre distance minus bounding radius); once that bound exceeds the
+        best exact distance no later one can be closer. Same result as ``camera()``, bit for
+        bit (tested); each object is judged as :meth:`observe` judges it.
         """
         seen = self._cached_camera()
         if seen is None and self._noisy:  # noise draws follow camera()'s order: use it as is
@@ -377,19 +419,24 @@ class World:
             return seen[0] if seen else None
         cam = self.cfg.camera
         gx, gy = self._gx, self._gy
-        px, py, rng_ = self._x, self._y, cam.range
-        lower: list[tuple[float, int]] = []  # (lower bound of surface distance, object id)
-        for o, ox, oy, rad in self._objs:
-            if math.hypot(ox - px, oy - py) <= rng_:
-                lower.append((math.hypot(ox - gx, oy - gy) - rad - 1e-6, o.id))
-        lower.sort()
+        px, py, theta, half = self._x, self._y, self._a, cam.fov / 2.0
+        hypot, pi, turn = math.hypot, math.pi, 2 * math.pi
+        # (lower bound of surface distance, id, object, bearing) of the objects in the cone
+        cands: list[tuple[float, int, WorldObject, float]] = []
+        for o, ox, oy, rad, direction in self._in_range():
+            b = (direction - theta + pi) % turn - pi
+            if abs(b) <= half:
+                cands.append((hypot(ox - gx, oy - gy) - rad - 1e-6, o.id, o, b))
+        cands.sort(key=_BOUND_ID)
         best: SeenObject | None = None
-        for bound, oid in lower:
+        for bound, _, o, b in cands:
             if best is not None and bound > best.distance + 1e-3:
                 break
-            o = self.observe(oid)
-            if o is not None and (best is None or (o.distance, o.id) < (best.distance, best.id)):
-                best = o
+            if self._occluded(o, px, py):
+                continue
+            seen_o = self._report(o, b, (gx, gy))
+            if best is None or (seen_o.distance, seen_o.id) < (best.distance, best.id):
+                best = seen_o
         return best
 
     def observe(self, object_id: int) -> SeenObject | None:
@@ -430,14 +477,13 @@ class World:
 
     def _sight_blocked(self, obj: WorldObject, px: float, py: float) -> bool:
         # the object's own shape is in a group of its own, which its sight filter skips
-        return self.space.segment_query_first((px, py), (obj.x, obj.y), 0.0,
-                                              obj.sight_filter) is not None
+        return self._queries.blocked((px, py), (obj.x, obj.y), obj.sight_filter)
 
     def _report(self, obj: WorldObject, bearing: float, gp: tuple[float, float]) -> SeenObject:
         """What the camera reports of ``obj`` (inside the view cone, not occluded)."""
         shape = obj.pm_shape
         assert shape is not None
-        surf = max(0.0, float(shape.point_query(gp).distance))
+        surf = max(0.0, self._queries.distance(shape, gp))
         size = obj.size
         b = bearing
         if self._noisy:
@@ -448,19 +494,28 @@ class World:
         return SeenObject(id=obj.id, color=obj.color, shape=obj.shape, size=size,
                           distance=round(surf, 3), bearing=round(wrap_angle(b), 6))
 
+    def _in_range(self) -> list[tuple[WorldObject, float, float, float, float]]:
+        """(object, x, y, bounding radius, direction from the robot) of the objects within
+        camera range, in insertion order; remembered per robot position."""
+        px, py = self._x, self._y
+        key = (px, py, self._version)
+        if key != self._polar_key:
+            rng_, hypot, atan2 = self.cfg.camera.range, math.hypot, math.atan2
+            self._polar = [(o, ox, oy, rad, atan2(oy - py, ox - px))
+                           for o, ox, oy, rad in self._objs if hypot(ox - px, oy - py) <= rng_]
+            self._polar_key = key
+        return self._polar
+
     def _camera(self) -> tuple[SeenObject, ...]:
         # A dozen objects: plain float arithmetic beats numpy's per-call overhead here. Objects
         # are reported in insertion order (the order noise is drawn in), then sorted.
         cam = self.cfg.camera
         px, py, theta = self._x, self._y, self._a
-        half, rng_ = cam.fov / 2.0, cam.range
+        half = cam.fov / 2.0
         gp = (self._gx, self._gy)
         seen: list[SeenObject] = []
-        for o, ox, oy, _ in self._objs:
-            dx, dy = ox - px, oy - py
-            if math.hypot(dx, dy) > rng_:
-                continue
-            b = (math.atan2(dy, dx) - theta + math.pi) % (2 * math.pi) - math.pi
+        for o, _, _, _, direction in self._in_range():
+            b = (direction - theta + math.pi) % (2 * math.pi) - math.pi
             if abs(b) > half or self._occluded(o, px, py):
                 continue
             seen.append(self._report(o, b, gp))
@@ -477,15 +532,15 @@ class World:
         if c is not None and c[0] == key:
             return c[1]
         px, py, a0, r = self._x, self._y, self._a, self.cfg.robot.radius
-        reach, query = sc.range, self.space.segment_query_first
+        reach, query = sc.range, self._queries.segment_alpha
+        far, cos, sin = r + reach, math.cos, math.sin
         out = []
-        for k in range(sc.count):
-            a = a0 + 2.0 * math.pi * k / sc.count
-            ca, sa = math.cos(a), math.sin(a)
-            start = (px + r * ca, py + r * sa)
-            end = (px + (r + reach) * ca, py + (r + reach) * sa)
-            hit = query(start, end, 0.0, _SONAR_FILTER)
-            out.append(round(reach * hit.alpha, 3) if hit is not None else reach)
+        for turn in self._beam_turns:
+            a = a0 + turn
+            ca, sa = cos(a), sin(a)
+            alpha = query((px + r * ca, py + r * sa), (px + far * ca, py + far * sa),
+                          _SONAR_FILTER)
+            out.append(round(reach * alpha, 3) if alpha is not None else reach)
         ring = tuple(out)
         self._sonar_cache = (key, ring)
         return ring
