@@ -57,6 +57,7 @@ class _Group(TyperGroup):
         import typer.core  # typer vendors click as typer._click (older ones use click)
 
         exc = (getattr(typer.core, "_click", None) or __import__("click")).exceptions
+        abort = getattr(exc, "Abort", ())  # none in typer 0.29's click: () matches nothing
         try:
             rv = super().main(*args, standalone_mode=False, **kwargs)
         except exc.ClickException as e:
@@ -67,7 +68,7 @@ class _Group(TyperGroup):
             hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
             _print_error(e.format_message() + hint)
             sys.exit(2 if isinstance(e, exc.UsageError) else e.exit_code)
-        except exc.Abort:
+        except abort:
             _err_console().print("aborted", highlight=False)
             sys.exit(1)
         sys.exit(rv if isinstance(rv, int) else 0)

@@ -389,3 +389,17 @@ def test_a_failed_experiment_job_leaves_no_finished_looking_folder(
     assert not res.ok and "boom" in res.error
     assert [p.name for p in job.path.iterdir()] == ["error.txt"] and not is_done(job)
     assert _hidden(tmp_path) == []
+
+
+def test_an_unexpected_error_surfaces_as_itself(tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """An exception the CLI does not expect (a bug) propagates as itself: the handler for
+    usage errors must not fail on its own (typer 0.29's vendored click has no ``Abort``)."""
+    import afford.simulate
+
+    def boom(*_a: object, **_k: object) -> None:
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(afford.simulate, "run_simulate", boom)
+    with pytest.raises(RuntimeError, match="boom"):
+        app(["simulate", "--experiences", "5", "--out", str(tmp_path / "r")])

@@ -531,11 +531,13 @@ def test_batch_writer_writes_what_add_message_writes() -> None:
                for _ in range(60)]
     for chunk_size in (1 << 40, 4096):
         files = []
-        for batched in (False, True):
+        for batched in (False, True, "fallback"):
             out = io.BytesIO()
             w = (BatchWriter if batched else Writer)(out, chunk_size=chunk_size,
                                                      compression=CompressionType.ZSTD,
                                                      enable_data_crcs=True)
+            if batched == "fallback":  # as under an mcap release whose writer state differs
+                w._fast = False  # type: ignore[attr-defined]
             w.start(profile="afford", library="afford")
             sid = w.register_schema(name="s", encoding="jsonschema", data=b"{}")
             for topic in ("/a", "/b", "/c"):
@@ -551,7 +553,7 @@ def test_batch_writer_writes_what_add_message_writes() -> None:
                     w.flush()
             w.finish()
             files.append(out.getvalue())
-        assert files[0] == files[1]
+        assert files[0] == files[1] == files[2]
 
 
 def test_experience_payload_is_its_json(tmp_path: Path, small_log: Path) -> None:

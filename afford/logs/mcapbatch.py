@@ -10,8 +10,8 @@ same statistics, chunk message index and chunk buffer, but frames each message r
 compression and CRCs, the summary) is the library's own code.
 
 It reaches into the writer's private state (name-mangled attributes of mcap 1.x, whose
-version pyproject.toml bounds); :func:`check_layout` fails loudly at first use if a release
-changed that state, rather than writing a different file.
+version pyproject.toml bounds); if a release changed that state (:func:`layout_ok`), the batch
+goes through the library's ``add_message`` one message at a time: slower, the same file.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ _MESSAGE_FIXED = 2 + 4 + 8 + 8  # the fields before the data
 Batch = Iterable[tuple[int, int, int, int, bytes]]
 
 
-def check_layout(w: Writer) -> None:
-    """Raise unless ``w`` has the private state :meth:`BatchWriter.add_messages` updates."""
+def layout_ok(w: Writer) -> bool:
+    """Whether ``w`` has the private state :meth:`BatchWriter.add_messages` updates."""
     try:
         cb, st = w._Writer__chunk_builder, w._Writer__statistics  # type: ignore[attr-defined]
         ok = (cb is not None and hasattr(cb, "message_indices")
@@ -39,17 +39,25 @@ def check_layout(w: Writer) -> None:
               and isinstance(w._Writer__chunk_size, int))  # type: ignore[attr-defined]
     except AttributeError:
         ok = False
-    if not ok:
-        raise RuntimeError("mcap.writer.Writer's internals changed: afford.logs.mcapbatch needs "
-                           "updating (or pin the mcap version it was written for)")
+    return ok
 
 
 class BatchWriter(Writer):
     """``mcap.writer.Writer`` (chunked) with :meth:`add_messages`."""
 
+    _fast: bool | None = None  # whether this mcap's writer has the layout (checked once)
+
     def add_messages(self, batch: Batch) -> None:
         """``add_message(channel_id=c, log_time=t, publish_time=p, sequence=s, data=d)`` for
-        every ``(c, t, p, s, d)`` of ``batch``, in order."""
+        every ``(c, t, p, s, d)`` of ``batch``, in order. An mcap release whose writer state
+        differs gets exactly that: the library's own ``add_message``, one call per message."""
+        if self._fast is None:
+            self._fast = layout_ok(self)
+        if not self._fast:
+            for cid, t, pt, seq, data in batch:
+                self.add_message(channel_id=cid, log_time=t, publish_time=pt, sequence=seq,
+                                 data=data)
+            return
         st = self._Writer__statistics  # type: ignore[attr-defined]
         cb = self._Writer__chunk_builder  # type: ignore[attr-defined]
         limit = self._Writer__chunk_size  # type: ignore[attr-defined]

@@ -45,7 +45,7 @@ from afford.logs.foxglove import (
     RunClock,
     schema_data,
 )
-from afford.logs.mcapbatch import BatchWriter, check_layout
+from afford.logs.mcapbatch import BatchWriter
 from afford.logs.records import (
     PROFILE,
     TOPIC_EPISODE,
@@ -84,7 +84,6 @@ class LogWriter:
         # chunk_size far above chunk_bytes: chunks end where flush() says, after an experience
         self._w = BatchWriter(self._f, chunk_size=1 << 40, compression=CompressionType.ZSTD,
                               enable_data_crcs=True)
-        check_layout(self._w)
         self._w.start(profile=PROFILE, library="afford")
         self._channels: dict[str, int] = {}
         for topic, (name, schema) in schemas_for(snapshot_schema, skills).items():
