@@ -19,7 +19,7 @@ evaluation:                    # Figure 4: greedy policy on fixed episodes that 
   seed: 1000000                # base seed of the evaluation layouts (distinct from training seeds)
 
 learning:
-  explorer: rmax               # R-max optimism + count bonus + epsilon: the rule these figures were measured with (docs/minigrid.md); posterior (the model default) was not measured here
+  explorer: rmax               # R-max optimism + count bonus + epsilon: the rule these figures were measured with (docs/minigrid.md). Posterior sampling measured by configs/experiments/minigrid-explorers.yaml (16 seeds x 1000): acquired 0.344 vs 0.287 (CIs overlap), but symbolic:3 0.378 vs 0.279 and symbolic:1 0.190 vs 0.261: no representation-neutral gain, so rmax stays
   experiences: 1000            # task experiences per run; measured (5 seeds, 30 layouts): greedy success 65% at 200, 94% at 500, 53% at 1000 (two seeds collapse late; docs/minigrid.md)
   epsilon: 0.1                 # exploration: share of random actions on top of optimism for untried (state, action) pairs
   bonus: 0.3                   # exploration: tried pairs get bonus * R_max / sqrt(n(s, a)) when choosing (0.3: an action whose estimate is 0.1 low is still retried until n ~ 10)
