@@ -2,7 +2,7 @@
 # representation of a task exploring alike). Each task runs twice: as shipped (explorer:
 # posterior, epsilon 0, split.test: paper, as forage) and with the settings it shipped before
 # (configs/tasks/ablations/*-rmax.yaml: explorer rmax with its bonus and epsilon, split.test
-# grouped). Run: afford experiment configs/experiments/explorer-choice.yaml (258 jobs, ~230 s on
+# grouped). Run: afford experiment configs/experiments/explorer-choice.yaml (258 jobs, 150 s on
 # 2 cores). The same conditions as the paper experiment (a 2000-experience random log).
 name: explorer-choice                # label of the experiment (summary title)
 
