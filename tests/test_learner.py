@@ -627,3 +627,34 @@ def test_one_row_labels_are_the_vectorised_labels(rep: AcquiredRepresentation, s
     assert len(set(want)) >= 5
     for rl in [odd] + [c.rule_list for c in rep.conditions.conditions.values()]:
         assert [rl.region_of_row(x.tolist()) for x in X] == rl.regions(X).tolist()
+
+
+def test_evaluation_cache_equals_fresh_evaluations(tmp_path: Path, foraging: WorldConfig,
+                                                   small_task: TrainConfig,
+                                                   conditions_file: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The evaluator re-simulates an episode only when a greedy action it took changed or a
+    split since touched a state it passed through; every cached evaluation must equal a fresh
+    one (all episodes re-simulated), before and after splits."""
+    from afford.policy.evaluate import Evaluator
+
+    task = small_task.model_copy(deep=True)
+    task.evaluation.every = 10
+    task.evaluation.episodes = 6
+    cached = Evaluator.evaluate
+    seen: list[tuple[int, int, int]] = []
+
+    def checked(self: Evaluator, agent: Agent) -> tuple[float, float, float]:
+        got = cached(self, agent)
+        fresh = cached(Evaluator(self.world, self.task), agent)
+        assert got == fresh
+        seen.append((agent.split_version, self.episodes_simulated, len(agent.exps)))
+        return got
+
+    monkeypatch.setattr(Evaluator, "evaluate", checked)
+    run_train_policy(foraging, task, tmp_path / "r", representation="acquired",
+                     conditions=conditions_file, experiences=300, seed=6, progress=False,
+                     log_experiences=False)
+    assert seen[-1][0] >= 1  # a split happened (seed 6 splits at 140; evaluations after
+    # it keep episodes that never passed the split state: without that check this test fails)
+    assert seen[-1][1] < 6 * len(seen)  # and the cache did spare episodes
