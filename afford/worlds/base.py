@@ -37,7 +37,8 @@ if TYPE_CHECKING:
 
 @runtime_checkable
 class Snapshot(Protocol):
-    """The complete sensory reading of a world at one instant; any JSON-able record."""
+    """The complete sensory reading of a world at one instant; any JSON-able record, immutable
+    (the log writer encodes a snapshot once and reuses the text for the same object)."""
 
     @property
     def t(self) -> float:
