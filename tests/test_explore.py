@@ -10,15 +10,8 @@ import pytest
 
 from afford.errors import ConfigError
 from afford.policy.agent import Agent
-from afford.policy.explore import (
-    MBIEExplorer,
-    PosteriorExplorer,
-    RMaxExplorer,
-    TableCache,
-    make_explorer,
-    solve,
-    tables,
-)
+from afford.policy.explore import MBIEExplorer, PosteriorExplorer, RMaxExplorer, make_explorer
+from afford.policy.mdp import TableCache, solve, tables
 from afford.policy.model import Model
 from afford.policy.planning import value_iteration
 from afford.policy.states import build_representation

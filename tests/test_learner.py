@@ -119,6 +119,18 @@ def rep() -> AcquiredRepresentation:
     return AcquiredRepresentation(hand_conditions())
 
 
+def goto_episode(learner: Learner, ep: int, size: float, color: str, reaches: bool) -> None:
+    """One episode from FAR: goto an object of ``size`` / ``color``; if it ``reaches`` NEAR, a
+    pick there earns 1 and ends the episode, else goto ends in NONE (nothing in view)."""
+    src = snap(size, 1000.0, color)
+    if reaches:
+        near = snap(size, 50.0, color)
+        feed(learner, exp(ep, 0, "goto", 0.0, src, near))
+        feed(learner, exp(ep, 1, "pick", 1.0, near, snap(None, holding=True), terminated=True))
+    else:
+        feed(learner, exp(ep, 0, "goto", 0.0, src, snap(None)))
+
+
 def size_learner(rep: AcquiredRepresentation, seed: int, n: int = 40) -> tuple[Learner, list[float]]:
     """goto from FAR leads to NEAR (where pick earns 1) iff the object's size <= 250, else to
     NONE (value 0): the value of goto in FAR depends on a size the base state does not see."""
@@ -129,13 +141,7 @@ def size_learner(rep: AcquiredRepresentation, seed: int, n: int = 40) -> tuple[L
         size = float(rng.uniform(100, 400))
         color = COLORS[int(rng.integers(4))]
         sizes.append(size)
-        src = snap(size, 1000.0, color)
-        if size <= 250:
-            near = snap(size, 50.0, color)
-            feed(learner, exp(ep, 0, "goto", 0.0, src, near))
-            feed(learner, exp(ep, 1, "pick", 1.0, near, snap(None, holding=True), terminated=True))
-        else:
-            feed(learner, exp(ep, 0, "goto", 0.0, src, snap(None)))
+        goto_episode(learner, ep, size, color, reaches=size <= 250)
     learner.plan()
     return learner, sizes
 
@@ -181,13 +187,7 @@ def test_grouped_test_still_splits_on_hidden_size(rep: AcquiredRepresentation) -
     rng = np.random.default_rng(100)
     for ep in range(40):
         size = float(rng.uniform(100, 400))
-        src = snap(size, 1000.0)
-        if size <= 250:
-            near = snap(size, 50.0)
-            feed(learner, exp(ep, 0, "goto", 0.0, src, near))
-            feed(learner, exp(ep, 1, "pick", 1.0, near, snap(None, holding=True), terminated=True))
-        else:
-            feed(learner, exp(ep, 0, "goto", 0.0, src, snap(None)))
+        goto_episode(learner, ep, size, "red", reaches=size <= 250)
     learner.plan()
     rec = learner.search_split(len(learner.exps))
     assert rec is not None and rec.action == "goto" and "size(x)" in rec.rule
@@ -584,13 +584,7 @@ def test_paper_test_grows_the_symbol_only_when_needed(rep: AcquiredRepresentatio
         # a quarter each of small/large x red/green: each single test covers 0.833 < 0.85
         size = float(rng.uniform(100, 245) if ep % 4 < 2 else rng.uniform(255, 400))
         color = COLORS[ep % 2]
-        src = snap(size, 1000.0, color)
-        if size <= 250 and color == "red":
-            near = snap(size, 50.0, color)
-            feed(learner, exp(ep, 0, "goto", 0.0, src, near))
-            feed(learner, exp(ep, 1, "pick", 1.0, near, snap(None, holding=True), terminated=True))
-        else:
-            feed(learner, exp(ep, 0, "goto", 0.0, src, snap(None)))
+        goto_episode(learner, ep, size, color, reaches=size <= 250 and color == "red")
     learner.plan()
     rec = learner.search_split(len(learner.exps))
     if grow:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -188,6 +189,18 @@ def test_snapshot_is_json_serialisable(foraging: WorldConfig) -> None:
     assert list(s.visible) == sorted(s.visible, key=lambda o: (o.distance, o.id))
 
 
+def random_walk(world: World, seed: int, episodes: int, ticks: int,
+                layouts: int) -> Iterator[None]:
+    """Random commands, one per tick, over ``episodes`` layouts (seeds ``layouts + k``);
+    yields after every tick."""
+    rng = np.random.default_rng(seed)
+    for ep in range(episodes):
+        world.reset(np.random.default_rng(layouts + ep))
+        for _ in range(ticks):
+            world.tick(float(rng.uniform(-100, 400)), float(rng.uniform(-1.5, 1.5)))
+            yield
+
+
 @pytest.mark.parametrize("world_name", ["foraging", "sparse"])
 def test_lazy_camera_queries_equal_the_full_camera(world_name: str, foraging: WorldConfig,
                                                    sparse: WorldConfig) -> None:
@@ -195,20 +208,16 @@ def test_lazy_camera_queries_equal_the_full_camera(world_name: str, foraging: Wo
     exactly what camera() reports, in every pose a random walk reaches."""
     cfg = foraging if world_name == "foraging" else sparse
     world = World(cfg)
-    rng = np.random.default_rng(5)
     checked = 0
-    for ep in range(4):
-        world.reset(np.random.default_rng(100 + ep))
-        for _ in range(60):
-            world.tick(float(rng.uniform(-100, 400)), float(rng.uniform(-1.5, 1.5)))
-            ids = list(world.objects)
-            closest = world.closest_visible()  # before camera(): no cache to fall back on
-            observed = {i: world.observe(i) for i in ids}
-            seen = world.camera()
-            assert closest == (seen[0] if seen else None)
-            by_id = {o.id: o for o in seen}
-            assert observed == {i: by_id.get(i) for i in ids}
-            checked += len(seen)
+    for _ in random_walk(world, seed=5, episodes=4, ticks=60, layouts=100):
+        ids = list(world.objects)
+        closest = world.closest_visible()  # before camera(): no cache to fall back on
+        observed = {i: world.observe(i) for i in ids}
+        seen = world.camera()
+        assert closest == (seen[0] if seen else None)
+        by_id = {o.id: o for o in seen}
+        assert observed == {i: by_id.get(i) for i in ids}
+        checked += len(seen)
     assert checked > 20, "the walk should see objects"
 
 
@@ -237,15 +246,11 @@ def test_sonar_equals_pymunk_queries(world_name: str, foraging: WorldConfig,
     """The sonar's analytic walls and bounding-circle pre-test give pymunk's ranges."""
     cfg = foraging if world_name == "foraging" else sparse
     world = World(cfg)
-    rng = np.random.default_rng(6)
     short = 0
-    for ep in range(3):
-        world.reset(np.random.default_rng(200 + ep))
-        for _ in range(80):
-            world.tick(float(rng.uniform(-100, 400)), float(rng.uniform(-1.5, 1.5)))
-            got, ref = world.sonar(), _sonar_by_pymunk(world)
-            assert got == pytest.approx(ref, abs=2e-3)
-            short += sum(d < cfg.sonar.range for d in got)
+    for _ in random_walk(world, seed=6, episodes=3, ticks=80, layouts=200):
+        got, ref = world.sonar(), _sonar_by_pymunk(world)
+        assert got == pytest.approx(ref, abs=2e-3)
+        short += sum(d < cfg.sonar.range for d in got)
     assert short > 100, "beams should hit walls and objects"
 
 

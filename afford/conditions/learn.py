@@ -159,7 +159,7 @@ class Conditions:
 
     def state(self, snapshot: Any) -> str:
         """The internal-state string of one snapshot, e.g. ``11110011`` (eq. 6)."""
-        return self.state_of_features(self.language.featurize([snapshot]))[0]
+        return self.state_of_row(self.language.featurize([snapshot])[0].tolist())
 
     def state_many(self, snapshots: Sequence[Any]) -> list[str]:
         """Internal-state strings of many snapshots (vectorised)."""

@@ -139,6 +139,13 @@ class Agent:
         """Feature rows of every experience's source snapshot (acquired only)."""
         return self._Xs_buf[: self._nx]
 
+    def resplit(self, states: tuple[str, ...]) -> None:
+        """A split or refit of ``states`` was made: a new split version (the evaluator's and the
+        explorers' cache key; ``split_parents`` names what it changed), then :meth:`relabel`."""
+        self.split_version += 1
+        self.split_parents.append(states)
+        self.relabel()
+
     def relabel(self) -> None:
         """After a split: recompute every experience's labels and rebuild the model."""
         Xs, Xd = self._Xs_buf[: self._nx], self._Xd_buf[: self._nx]

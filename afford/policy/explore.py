@@ -50,7 +50,7 @@ from typing import Protocol
 import numpy as np
 
 from afford.policy.config import LearningConfig
-from afford.policy.mdp import ExperienceSource, TableCache, Tables, solve, tables
+from afford.policy.mdp import ExperienceSource, TableCache, solve
 from afford.policy.planning import greedy
 
 
@@ -191,12 +191,10 @@ class PosteriorExplorer(Explorer):
         v0 = self._v if len(self._v) == n_s else None  # the last draw's V seeds the solve
         # a drawn MDP is solved to DRAW_TOL (exactly, by policy iteration, when small): its Q
         # only picks an action, and the draw's own noise is far larger than 1e-3
-        if self.lc.posterior.untried == "optimistic":  # untried pairs as rmax: R_max / (1 - g)
-            q = solve(reward, rows, cols, probs, n_s, n_a, agent.gamma, fixed=t.n == 0,
-                      fixed_q=agent.r_max / (1.0 - agent.gamma), v0=v0, tol=self.DRAW_TOL)
-        else:
-            q = solve(reward, rows, cols, probs, n_s, n_a, agent.gamma, v0=v0,
-                      tol=self.DRAW_TOL)
+        # untried: optimistic keeps untried pairs at rmax's R_max / (1 - gamma)
+        fixed = t.n == 0 if self.lc.posterior.untried == "optimistic" else None
+        q = solve(reward, rows, cols, probs, n_s, n_a, agent.gamma, fixed=fixed,
+                  fixed_q=agent.r_max / (1.0 - agent.gamma), v0=v0, tol=self.DRAW_TOL)
         q.flags.writeable = False
         self._q = {s: q[i] for i, s in enumerate(t.states)}
         self._v = q.max(axis=1)
@@ -210,6 +208,7 @@ class MBIEExplorer(Explorer):
         self._q: dict[str, np.ndarray] = {}
         self._v: np.ndarray | None = None
         self._key: tuple[int, int] | None = None
+        self._tables = TableCache()
 
     def choose(self, agent: AgentView, state: str) -> str:
         key = (agent.split_version, len(agent.model))
@@ -220,7 +219,7 @@ class MBIEExplorer(Explorer):
         return greedy(self._q, state, agent.skills)
 
     def _plan(self, agent: AgentView, key: tuple[int, int]) -> None:
-        t = tables(agent.model)
+        t = self._tables.get(agent)
         n_s, n_a = len(t.states), t.n_a
         beta = self.lc.mbie.beta * (agent.r_hi - agent.r_lo)
         untried = t.n == 0
@@ -248,5 +247,4 @@ def make_explorer(lc: LearningConfig) -> Explorer:
 
 
 __all__: Sequence[str] = ["EXPLORERS", "AgentView", "Explorer", "MBIEExplorer",
-                          "PosteriorExplorer", "RMaxExplorer", "TableCache", "Tables", "make_explorer", "solve",
-                          "tables"]
+                          "PosteriorExplorer", "RMaxExplorer", "make_explorer"]

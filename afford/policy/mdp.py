@@ -238,6 +238,15 @@ def _policy_iteration(reward: np.ndarray, rows: np.ndarray, cols: np.ndarray,
     return q
 
 
+def _row_max(q: np.ndarray, n_a: int) -> np.ndarray:
+    """Max over each state's ``n_a`` actions of a flat Q, as ``n_a - 1`` elementwise maxima of
+    strided views: the values of ``q.reshape(-1, n_a).max(axis=1)`` at an eighth of its cost."""
+    m = q[0::n_a].copy()
+    for j in range(1, n_a):
+        np.maximum(m, q[j::n_a], out=m)
+    return m
+
+
 def _value_iteration(reward: np.ndarray, rows: np.ndarray, cols: np.ndarray, probs: np.ndarray,
                      n_s: int, n_a: int, gamma: float, fixed: np.ndarray | None,
                      fixed_q: float, v0: np.ndarray | None, tol: float,
@@ -252,17 +261,9 @@ def _value_iteration(reward: np.ndarray, rows: np.ndarray, cols: np.ndarray, pro
         q = reward + gamma * np.bincount(rows, weights=w * v[cols], minlength=size)
         return q if fixed is None else np.where(fixed, fixed_q, q)
 
-    def row_max(q: np.ndarray) -> np.ndarray:
-        # max over each state's n_a actions as n_a - 1 elementwise maxima of strided views:
-        # the same values as q.reshape(n_s, n_a).max(axis=1), at an eighth of its cost
-        m = q[0::n_a].copy()
-        for j in range(1, n_a):
-            np.maximum(m, q[j::n_a], out=m)
-        return m
-
     q = sweep(v)
     for _ in range(max_iter):
-        v_new = row_max(q)
+        v_new = _row_max(q, n_a)
         delta = float(abs(v_new - v).max()) if n_s else 0.0
         v = v_new
         q = sweep(v)

@@ -279,9 +279,7 @@ class Splitter:
         self.splits.append(rec)
         self._fitted[len(self.splits) - 1] = len(self.agent.pair_index[(rec.state, rec.action)])
         self._examined.clear()
-        self.agent.split_version += 1
-        self.agent.split_parents.append((rec.state,))
-        self.agent.relabel()
+        self.agent.resplit((rec.state,))
         return rec
 
     def _parent_experiences(self, rec: SplitRecord) -> list[int]:
@@ -344,9 +342,7 @@ class Splitter:
             rec.refits += 1
             changed.append(rec.state)
         if changed:
-            self.agent.split_version += 1
-            self.agent.split_parents.append(tuple(changed))
-            self.agent.relabel()
+            self.agent.resplit(tuple(changed))
         return bool(changed)
 
 

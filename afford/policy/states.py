@@ -145,7 +145,7 @@ class AcquiredRepresentation(Representation):
         return self._featurize(list(snapshots))
 
     def label(self, snapshot: Any) -> str:
-        return self.labels_of_features(self._featurize([snapshot]))[0]
+        return self.label_of_row(self._featurize([snapshot])[0])
 
     def labels(self, snapshots: Iterable[Any]) -> list[str]:
         return self.labels_of_features(self._featurize(list(snapshots)))

@@ -296,14 +296,7 @@ class World:
         """A tick's bookkeeping: clocks, the pose read from pymunk, the trace sample."""
         self.physics_steps += self.steps_per_tick
         self.t += self.tick_dt
-        # _sync_pose, inlined: this runs every tick
-        robot = self._robot_c
-        p, a = cp.get_position(robot), cp.get_angle(robot)
-        x, y = p.x, p.y
-        if a != self._a or x != self._x or y != self._y:
-            r = self.cfg.robot.radius
-            self._x, self._y, self._a = x, y, a
-            self._gx, self._gy = x + r * math.cos(a), y + r * math.sin(a)
+        self._sync_pose()
         self.trace.append((self.t, self._x, self._y, wrap_angle(self._a)))
 
     def _tick_per_step(self, v: float, w: float) -> None:
