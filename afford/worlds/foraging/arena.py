@@ -115,6 +115,7 @@ class World:
         ``rng`` after the layout) that the robot starts holding an extra object.
         """
         cfg = self.cfg
+        self.empty_space()
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
         self.space.damping = 1.0
@@ -132,8 +133,12 @@ class World:
         self.skill_rng = np.random.default_rng((seed, 1))
         w, h = cfg.arena.width, cfg.arena.height
         walls = [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]
+        # the walls' own static body, not ``space.static_body``: pymunk cannot remove that one
+        # from its space, and empty_space() must leave no object in a space it lets go of
+        wall_body = pymunk.Body(body_type=pymunk.Body.STATIC)
+        self.space.add(wall_body)
         for a, b in walls:
-            seg = pymunk.Segment(self.space.static_body, a, b, WALL_RADIUS)
+            seg = pymunk.Segment(wall_body, a, b, WALL_RADIUS)
             seg.friction = 0.5
             seg.filter = pymunk.ShapeFilter(categories=CAT_WALL)
             self.space.add(seg)
@@ -177,6 +182,23 @@ class World:
             self.held = extra
         self._refresh_arrays()
         return self.snapshot()
+
+    def empty_space(self) -> None:
+        """Take every constraint, shape and body out of the current space, on this thread.
+
+        pymunk frees a shape, body or constraint in a finalizer that first removes it from the
+        Chipmunk space it is still in (and a space's own finalizer removes what it still holds).
+        Those finalizers run wherever Python's cyclic garbage collector runs, and every pymunk
+        shape is in a reference cycle (its user-data handle), so they can run in any thread that
+        allocates: a progress bar's refresh thread, a Ray worker's. Such a finalizer touching a
+        space that this thread is stepping, querying or tearing down at the same moment (cffi
+        releases the GIL inside every Chipmunk call) aborted or crashed ``afford simulate`` at a
+        terminal (docs/worlds.md, *Threads*). Emptied here, while this thread still holds every
+        object, a space leaves nothing behind whose finalizer touches a space: each frees only
+        its own memory, in whatever thread. :meth:`reset` calls this first; call it when done
+        with a world whose objects may be collected while other threads run Python."""
+        space = self.space
+        space.remove(*space.constraints, *space.shapes, *space.bodies)
 
     def _random_object(self, rng: Rng, oid: int) -> WorldObject:
         oc = self.cfg.objects
