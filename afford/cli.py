@@ -330,6 +330,11 @@ def train_policy(
     experiences: Annotated[int | None, typer.Option(
         metavar="N", help=f"task experiences, 1..{MAX_TASK_EXPERIENCES} "
                           f"(default: from the task config)")] = None,
+    learner: Annotated[Path | None, typer.Option(
+        "--learner", metavar="PATH",
+        help="how the agent learns (explorer, split test, greedy policy; default: the task's "
+             "own learning settings, which are the shipped learner unless the task is an "
+             "ablation); the task keeps its budget")] = None,
     seed: SeedOpt = 0,
     out: RunOutOpt = None,
     force: ForceOpt = False,
@@ -344,6 +349,10 @@ def train_policy(
 
     world_cfg = load_world_config(_config(world, DEFAULT_WORLD))
     task_cfg = load_task(_config(task, DEFAULT_TASK), kind_of(world_cfg))
+    if learner is not None:
+        from afford.tasks import with_learner
+
+        task_cfg = with_learner(task_cfg, _config(learner, "learner"))
     from afford.train_policy import check_representation, run_train_policy
 
     check_representation(representation, world_cfg, conditions)
@@ -413,23 +422,35 @@ def experiment(
         raise AffordError(f"--address: expected auto, HOST:PORT or ray://HOST:PORT, got "
                           f"{address!r}")
     from afford.runs import check_resumable_dir, new_run_path
+    from afford.suite import is_suite, load_suite, run_suite
 
     run_dir = _path("--out", out) or new_run_path("experiment")
-    check_resumable_dir(run_dir, "experiment.yaml")
+    config_file = _config(config, DEFAULT_EXPERIMENT)
+    suite = is_suite(config_file)  # a list of experiments (afford/suite.py)
+    check_resumable_dir(run_dir, "suite.yaml" if suite else "experiment.yaml")
     _warnings_to_console()
     from afford.experiment import load_experiment, run_experiment
 
-    cfg = load_experiment(_config(config, DEFAULT_EXPERIMENT))
+    if suite:
+        suite_cfg, experiments = load_suite(config_file)
+
+        def go(be: object) -> None:
+            run_suite(suite_cfg, experiments, run_dir, workers=workers, seeds=seeds, full=full,
+                      console=_console(), backend=be)
+    else:
+        cfg = load_experiment(config_file)
+
+        def go(be: object) -> None:
+            run_experiment(cfg, run_dir, workers=workers, seeds=seeds, full=full,
+                           console=_console(), backend=be)
     if backend != "ray":
-        run_experiment(cfg, run_dir, workers=workers, seeds=seeds, full=full,
-                       console=_console(), backend=backend)
+        go(backend)
         return
     from afford.backends import make_backend
 
     be = make_backend("ray", workers, address)  # connects (bounded) before anything is written
     try:
-        run_experiment(cfg, run_dir, workers=workers, seeds=seeds, full=full,
-                       console=_console(), backend=be)
+        go(be)
     finally:
         be.close()
 

@@ -189,6 +189,15 @@ def load_task(path: Path | str, world_kind: Any = None) -> TaskConfig:
     return task
 
 
+def with_learner(task: TaskConfig, learner: Path | str) -> TaskConfig:
+    """``task`` learned with the settings of a learner file (``configs/learner.yaml``'s keys,
+    :class:`~afford.policy.config.LearningConfig`) instead of its own; the task keeps its budget
+    (``learning.experiences``)."""
+    lc = load_config(LearningConfig, learner)
+    lc = lc.model_copy(update={"experiences": task.learning.experiences})
+    return task.model_copy(update={"learning": lc})
+
+
 def check_task(task: TaskConfig, world_kind: Any, source: str = "task") -> None:
     """One-line ConfigError unless the task's events, skills and filters fit the world."""
     props = world_kind.object_properties

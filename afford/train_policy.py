@@ -46,7 +46,6 @@ from afford.logs.foxglove import for_world
 from afford.policy.agent import Agent
 from afford.policy.evaluate import Evaluator
 from afford.policy.model import Model
-from afford.policy.planning import greedy
 from afford.policy.splitter import SplitRecord, Splitter
 from afford.policy.states import AcquiredRepresentation, Representation, build_representation
 from afford.progress import progress_bar
@@ -285,12 +284,13 @@ def _write_outputs(result: TrainResult, agent: Agent, task: TaskConfig, run_dir:
     pol = {}
     for s in states:
         q = Q.get(s, np.zeros(len(skills)))
-        pol[s] = {"action": greedy(Q, s, skills), "V": round(float(np.max(q)), 6),
+        pol[s] = {"action": agent.greedy_action(s), "V": round(float(np.max(q)), 6),
                   "Q": {a: round(float(v), 6) for a, v in zip(skills, q, strict=True)},
                   "tried": [a for a in skills if model.tried(s, a)]}
     write_yaml(run_dir / "policy.yaml", {"representation": result.representation,
                                          "gamma": task.gamma, "policy": pol},
-               header="# greedy policy (eq. 8) over the learned model: state -> action, Q, V")
+               header="# greedy policy (eq. 8) over the learned model: state -> action (on the "
+                      "lower-confidence Q of learning.greedy), plain Q and V (eq. 9)")
     transitions = []
     for s in model.sources():
         for a in skills:

@@ -66,6 +66,21 @@ def test_shipped_world_mirrors_model_defaults() -> None:
             assert set(data[section]) == set(keys), section
 
 
+def test_the_one_learner_is_the_code_default_and_tasks_only_set_their_budget() -> None:
+    """configs/learner.yaml is LearningConfig's defaults, key for key (the one default of how a
+    task is learned); a shipped task (not an ablation) sets nothing under ``learning`` but its
+    budget."""
+    from afford.config import dump_config
+    from afford.policy.config import LearningConfig
+
+    assert load_config(LearningConfig, CONFIGS / "learner.yaml") == LearningConfig()
+    data = yaml.safe_load((CONFIGS / "learner.yaml").read_text())
+    assert data == dump_config(LearningConfig())  # every key written out
+    for p in sorted((CONFIGS / "tasks").glob("*.yaml")):
+        learning = yaml.safe_load(p.read_text()).get("learning") or {}
+        assert set(learning) <= {"experiences"}, (p.name, sorted(learning))
+
+
 def test_every_key_commented() -> None:
     for p in CONFIGS.rglob("*.yaml"):
         for i, line in enumerate(p.read_text().splitlines(), 1):

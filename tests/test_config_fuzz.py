@@ -120,6 +120,8 @@ class Case:
             return "train-policy --task"
         if c.startswith("experiments/"):
             return "experiment"
+        if c == "learner.yaml":
+            return "train-policy --learner"
         return "learn-conditions --ga"
 
     def must_fail(self) -> bool:
@@ -275,8 +277,14 @@ def make_log(root: Path) -> Path:
 def _experiment_in_process(bad: Path, out: Path) -> str | None:
     """Load and plan a damaged experiment config; None if loading it fails."""
     from afford.experiment import load_experiment, plan_experiment
+    from afford.suite import is_suite, load_suite
 
     try:
+        if is_suite(bad):  # a suite: each of its experiments loaded and planned
+            suite, experiments = load_suite(bad)
+            jobs = sum(len(plan_experiment(e, out / e.name, seeds=suite.seeds).jobs)
+                       for e in experiments)
+            return f"suite loaded and planned ({jobs} jobs; the sweeps are not run)"
         cfg = load_experiment(bad)
     except BaseException:  # noqa: BLE001 - the CLI run then shows what happens
         return None
@@ -311,6 +319,8 @@ def run_case(case: Case, log: Path, timeout: float = TIMEOUT) -> Outcome:
             "train-policy --task": ["train-policy", "--task", str(bad), "--world", other,
                                     "--representation", rep, "--experiences", "5",
                                     "--out", str(out)],
+            "train-policy --learner": ["train-policy", "--learner", str(bad), "--representation",
+                                       "expert", "--experiences", "5", "--out", str(out)],
             "learn-conditions --ga": ["learn-conditions", str(log), "--ga", str(bad), "--out",
                                       str(out / "conditions.yaml")],
             "experiment": ["experiment", str(bad), "--out", str(out), "--backend", "serial"],
@@ -373,11 +383,11 @@ def test_every_damage_and_command_is_generated() -> None:
     assert {c.damage for c in everything} == set(DAMAGES)
     assert {c.target for c in everything} == {"simulate --world", "simulate --task",
                                               "train-policy --task", "learn-conditions --ga",
-                                              "experiment"}
+                                              "experiment", "train-policy --learner"}
     keys = {(c.config, c.key) for c in everything}
     for key in (("world/foraging.yaml", "physics.dt"), ("tasks/forage.yaml", "rewards.0.reward"),
                 ("conditions.yaml", "ga.population"), ("experiments/paper.yaml", "seeds"),
-                ("tasks/forage-red.yaml", "learning.split.ga.elite")):
+                ("learner.yaml", "split.ga.elite")):
         assert key in keys
     case = next(c for c in everything if c.key == "physics.dt" and c.damage == "tiny")
     assert b"dt: 1.0e-09" in case.data and b"# physics time step" in case.data  # comments kept

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from afford.policy.explore import make_explorer
+from afford.policy.mdp import TableCache, solve
 from afford.policy.model import Model
 from afford.policy.planning import PrioritizedSweeping, greedy, optimistic_q
 from afford.policy.states import AcquiredRepresentation, Representation
@@ -65,6 +66,10 @@ class Agent:
         #: (source label, action) -> indices of its experiences E_{a,s} (for the splitter)
         self.pair_index: dict[tuple[str, str], list[int]] = {}
         self._planners: tuple[PrioritizedSweeping, PrioritizedSweeping] | None = None
+        # the greedy policy's lower-confidence Q and the (split version, size) it was solved for
+        self._greedy_tables = TableCache()
+        self._greedy_key: tuple[int, int] | None = None
+        self._greedy_q: dict[str, np.ndarray] = {}
         self._changed: list[str] = []  # sources / destinations added since the last plan()
         self._new_dests: list[str] = []
 
@@ -87,7 +92,33 @@ class Agent:
         return bool(self.exps) and (self.exps[-1].terminated or self.exps[-1].truncated)
 
     def greedy_action(self, state: str) -> str:
-        return greedy(self.Q, state, self.skills)
+        """The greedy policy's action (eq. 8) on :meth:`greedy_q`."""
+        return greedy(self.greedy_q(), state, self.skills)
+
+    def greedy_q(self) -> dict[str, np.ndarray]:
+        """The Q the greedy policy acts on: the plain Q (eq. 9) with ``greedy.pessimism`` 0,
+        else a lower-confidence Q, value iteration on the mean reward minus ``pessimism *
+        (R_hi - R_lo) / sqrt(n(s, a))`` (untried pairs 0, as in the plain Q), solved once per
+        model (split version, experiences).
+
+        Why (docs/exploration.md, *The greedy policy*): over a vocabulary that aliases states,
+        a pair tried once can carry the value of the states it aliases. Measured on DoorKey: the
+        plain greedy policy looped pick -> drop -> pick from 325 to 625 experiences (0 of 30
+        evaluation layouts solved) because drop, tried once in the holding state, led back to
+        the high-valued "pickable object in front" and out-valued goto tried 10 times."""
+        beta = self.task.learning.greedy.pessimism
+        if beta == 0:
+            return self.Q
+        key = (self.split_version, len(self.model))
+        if self._greedy_key != key:
+            t = self._greedy_tables.get(self)
+            n = np.maximum(t.n, 1.0)
+            reward = t.r_sum / n - beta * self.r_range / np.sqrt(n)
+            q = solve(reward, t.rows, t.cols, t.cnt / n[t.rows], len(t.states), t.n_a,
+                      self.gamma, fixed=t.n == 0, fixed_q=0.0, tol=self.PLAN_TOL)
+            q.flags.writeable = False
+            self._greedy_key, self._greedy_q = key, {s: q[i] for i, s in enumerate(t.states)}
+        return self._greedy_q
 
     # -- learning ------------------------------------------------------------------------------
     def add(self, exp: Experience, xs: np.ndarray | None, xd: np.ndarray | None) -> None:

@@ -79,6 +79,16 @@ class MBIEConfig(StrictModel):
                                     "backup; [0, 100]")
 
 
+class GreedyConfig(StrictModel):
+    """The greedy policy (eq. 8) that evaluation measures and ``policy.yaml`` records."""
+
+    pessimism: float = Field(
+        0.3, ge=0, le=100, allow_inf_nan=False,
+        description="act on a lower-confidence Q: value iteration on the mean reward minus "
+                    "pessimism * (R_hi - R_lo) / sqrt(n(s, a)) (untried pairs 0, as the plain "
+                    "Q); 0 = the plain Q of eq. 9; [0, 100]")
+
+
 class LearningConfig(StrictModel):
     """Online learning settings."""
 
@@ -98,3 +108,4 @@ class LearningConfig(StrictModel):
     posterior: PosteriorConfig = Field(default_factory=PosteriorConfig)
     mbie: MBIEConfig = Field(default_factory=MBIEConfig)
     split: SplitConfig = Field(default_factory=SplitConfig)
+    greedy: GreedyConfig = Field(default_factory=GreedyConfig)

@@ -21,6 +21,7 @@ figure1:                             # Figure 1 is the paper experiment's
 tasks:                               # each task as shipped and as its posterior variant
   - ../tasks/forage-red.yaml                       # as shipped: posterior sampling + the paper's split test
   - ../tasks/ablations/forage-red-rmax.yaml        # as shipped before: rmax + grouped
+  - ../tasks/ablations/forage-red-minblock2.yaml  # ablation: forage-red's settings before the one default learner (min_block 2, plain greedy)
   - ../tasks/forage-circle.yaml                    # as shipped: posterior sampling + the paper's split test
   - ../tasks/ablations/forage-circle-rmax.yaml     # as shipped before: rmax + grouped
 
@@ -29,6 +30,7 @@ reference: {}                        # every task's 95% target is its best repre
 expected_splits:                     # as paper.yaml: the split each task is built to need
   forage-red: {action: pick, kind: reinforcement, feature: color}            # the colour split by pick's reward
   forage-red-rmax: {action: pick, kind: reinforcement, feature: color}       # the same
+  forage-red-minblock2: {action: pick, kind: reinforcement, feature: color}  # the same
   forage-circle: {feature: shape}                                            # any split on shape
   forage-circle-rmax: {feature: shape}                                       # the same
 

@@ -17,11 +17,13 @@ figure1:                             # Figure 1 (find predictor convergence in t
   enabled: false                     # not part of the Minigrid comparison
 
 tasks:                               # task configs learned over the same conditions (no relearning)
-  - ../tasks/minigrid-doorkey.yaml   # key -> unlock -> goal, Minigrid's own sparse reward
-  - ../tasks/ablations/minigrid-doorkey-posterior.yaml   # the same, explored by posterior sampling
+  - ../tasks/minigrid-doorkey.yaml   # key -> unlock -> goal, Minigrid's own sparse reward, learned by the one default learner (configs/learner.yaml)
+  - ../tasks/ablations/minigrid-doorkey-rmax.yaml        # ablation: what DoorKey shipped before (rmax + grouped split test, plain greedy)
+  - ../tasks/ablations/minigrid-doorkey-posterior.yaml   # ablation: posterior sampling + the grouped split test
 
 reference:                           # per task name: representation whose mean final return is the 95% target
   minigrid-doorkey: best             # no hand-designed optimum: the best representation's mean final return
+  minigrid-doorkey-rmax: best        # the same
   minigrid-doorkey-posterior: best   # the same
 
 expected_splits:                     # per task name: the split the task is built to need; summary.md counts the seeds that made it
@@ -29,6 +31,10 @@ expected_splits:                     # per task name: the split the task is buil
     action: goto                     # the "object visible, not in front" state, split by goto
     kind: value                      # value (eq. 13): going to the key is worth more than going to the locked door
     feature: type                    # the rule tests type(x) (or state(x)); e.g. type(x) == key
+  minigrid-doorkey-rmax:             # the same split
+    action: goto                     # as above
+    kind: value                      # as above
+    feature: type                    # as above
   minigrid-doorkey-posterior:        # the same split
     action: goto                     # as above
     kind: value                      # as above
