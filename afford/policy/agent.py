@@ -101,11 +101,11 @@ class Agent:
         (R_hi - R_lo) / sqrt(n(s, a))`` (untried pairs 0, as in the plain Q), solved once per
         model (split version, experiences).
 
-        Why (docs/exploration.md, *The greedy policy*): over a vocabulary that aliases states,
-        a pair tried once can carry the value of the states it aliases. Measured on DoorKey: the
-        plain greedy policy looped pick -> drop -> pick from 325 to 625 experiences (0 of 30
-        evaluation layouts solved) because drop, tried once in the holding state, led back to
-        the high-valued "pickable object in front" and out-valued goto tried 10 times."""
+        Why it exists (docs/exploration.md, *The greedy policy*): over a vocabulary that
+        aliases states, a pair tried once can carry the value of the states it aliases. On
+        DoorKey the plain greedy policy looped pick -> drop -> pick from 325 to 625 experiences
+        because drop, tried once in the holding state, led back to the high-valued "pickable
+        object in front". Not the default: over five seeds it ended lower on two."""
         beta = self.task.learning.greedy.pessimism
         if beta == 0:
             return self.Q

@@ -83,7 +83,7 @@ class GreedyConfig(StrictModel):
     """The greedy policy (eq. 8) that evaluation measures and ``policy.yaml`` records."""
 
     pessimism: float = Field(
-        0.3, ge=0, le=100, allow_inf_nan=False,
+        0.0, ge=0, le=100, allow_inf_nan=False,
         description="act on a lower-confidence Q: value iteration on the mean reward minus "
                     "pessimism * (R_hi - R_lo) / sqrt(n(s, a)) (untried pairs 0, as the plain "
                     "Q); 0 = the plain Q of eq. 9; [0, 100]")

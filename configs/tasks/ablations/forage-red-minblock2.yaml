@@ -1,4 +1,4 @@
-# Ablation: min_block 2, plain greedy: what forage-red shipped before the one default.
+# Ablation: min_block 2: what forage-red shipped before the one default.
 # Measured against the default learner (configs/learner.yaml) in docs/exploration.md, "One learner".
 # Forage for red objects: a new task over the SAME learned conditions (no relearning). Picking up
 # a red object gives +1 and ends the episode; picking up any other object gives -1 and the robot
@@ -65,5 +65,3 @@ learning:
       rule_penalty: 0.02       # fitness cost per rule (pressure towards general rules)
       test_penalty: 0.005      # fitness cost per test
       refine_every: 10         # refine thresholds of the best rule list every N generations
-  greedy:
-    pessimism: 0.0           # the plain Q of eq. 9 (the greedy policy before learning.greedy)

@@ -1,4 +1,4 @@
-# Ablation: rmax + grouped split test, plain greedy: what DoorKey shipped before the one default.
+# Ablation: rmax + grouped split test: what DoorKey shipped before the one default.
 # Measured against the default learner (configs/learner.yaml) in docs/exploration.md, "One learner".
 # Minigrid's DoorKey as an afford task: pick up the key, unlock the door of its colour, go
 # through, step onto the goal. The reward is Minigrid's own (1 - 0.9 * steps / max_steps when the
@@ -51,5 +51,3 @@ learning:
       rule_penalty: 0.02       # fitness cost per rule (pressure towards general rules)
       test_penalty: 0.005      # fitness cost per test
       refine_every: 10         # refine thresholds of the best rule list every N generations
-  greedy:
-    pessimism: 0.0           # the plain Q of eq. 9 (the greedy policy before learning.greedy)

@@ -1,4 +1,4 @@
-# Ablation: rmax + grouped split test, plain greedy: what Fetch shipped before the one default.
+# Ablation: rmax + grouped split test: what Fetch shipped before the one default.
 # Measured against the default learner (configs/learner.yaml) in docs/exploration.md, "One learner".
 # Fetch a ball in Minigrid's Fetch world: +1 for picking up a ball, 0 for a key. Every pickup
 # ends the episode (Minigrid's Fetch rule), so a wrong pick costs the whole episode. The object is
@@ -54,5 +54,3 @@ learning:
       rule_penalty: 0.02       # fitness cost per rule (pressure towards general rules)
       test_penalty: 0.005      # fitness cost per test
       refine_every: 10         # refine thresholds of the best rule list every N generations
-  greedy:
-    pessimism: 0.0           # the plain Q of eq. 9 (the greedy policy before learning.greedy)
