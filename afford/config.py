@@ -60,9 +60,27 @@ def _is_number_type(annotation: Any) -> bool:
     return False
 
 
+def _is_bool_type(annotation: Any) -> bool:
+    """``bool`` or an optional one (``bool | None``): only true / false (or null) are valid."""
+    if annotation is bool:
+        return True
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _is_bool_type(typing.get_args(annotation)[0])
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        return len(args) == 1 and _is_bool_type(args[0])
+    return False
+
+
+_BOOLEAN: dict[type, frozenset[str]] = {}
+
+
 class StrictModel(BaseModel):
     """Base of every config model: unknown keys are errors, values are validated on assignment,
-    and a boolean is not a number (``count: true`` is an error, not 1)."""
+    a boolean is not a number (``count: true`` is an error, not 1), and a boolean key takes only
+    YAML's true / false (pydantic's strict booleans: ``enabled: "false"``, ``grow: no`` quoted
+    or ``prune_rules: 0`` are errors, not false)."""
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
 
@@ -76,6 +94,13 @@ class StrictModel(BaseModel):
                     n for n, f in cls.model_fields.items() if _is_number_type(f.annotation))
             if info.field_name in numeric:
                 raise PydanticCustomError("number_bool", "expected a number, got a boolean")
+        elif v is not None:
+            boolean = _BOOLEAN.get(cls)
+            if boolean is None:
+                boolean = _BOOLEAN[cls] = frozenset(
+                    n for n, f in cls.model_fields.items() if _is_bool_type(f.annotation))
+            if info.field_name in boolean:
+                raise PydanticCustomError("bool_strict", "expected true or false")
         return v
 
 
@@ -210,6 +235,11 @@ def _describe(err: dict[str, Any], model: type[BaseModel] | None = None) -> str:
         return f"key '{key}': expected a mapping of keys, got {describe_value(got)}"
     if typ in ("list_type", "tuple_type"):
         return f"key '{key}': expected a list, got {describe_value(got)}"
+    if typ == "bool_strict":  # a quoted 'false' is a string: say so
+        shown = f"the string {got!r}" if isinstance(got, str) else describe_value(got)
+        if isinstance(got, str) and len(shown) > 70:
+            shown = shown[:67] + "..."
+        return f"key '{key}': expected true or false (unquoted), got {shown}"
     msg = err["msg"]
     if typ == "value_error":
         inner = msg.removeprefix("Value error, ")
@@ -354,7 +384,8 @@ def parse_yaml(text: str, source: str) -> Any:
 
 
 def load_yaml(path: Path | str) -> Any:
-    """Read a YAML config file (at most :data:`MAX_BYTES`, UTF-8) with :func:`parse_yaml`."""
+    """Read a YAML config file (at most :data:`MAX_BYTES`, UTF-8) with :func:`parse_yaml`; an
+    empty file (no document, or only comments) is an error, not a run on all defaults."""
     path = Path(path)
     if not path.exists():
         raise ConfigError(f"{path}: config file not found")
@@ -372,7 +403,11 @@ def load_yaml(path: Path | str) -> Any:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not a text (UTF-8) YAML file") from None
-    return parse_yaml(text, str(path))
+    data = parse_yaml(text, str(path))
+    if data is None:  # an empty file (or only comments) would run on every default unseen
+        raise ConfigError(f"{path}: empty (no keys); expected a mapping of keys (a shipped "
+                          f"config to start from: afford config list)")
+    return data
 
 
 def load_config(model: type[M], path: Path | str) -> M:

@@ -21,6 +21,7 @@ Property filters are checked against the world (:func:`check_task`) before a run
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,8 @@ from afford.types import JSONDict
 from afford.worlds.base import SkillResult
 
 GENERIC_EVENTS: tuple[str, ...] = ("action", "world")
+#: A task name: one safe path component (an experiment makes jobs/train/<name>/ of it).
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]{0,99}")
 #: Largest reward magnitude of a rule, and of a numeric filter bound.
 MAX_REWARD = 1e6
 MAX_FILTER = 1e15
@@ -42,7 +45,10 @@ MAX_FILTER = 1e15
 MAX_SEED = 2**63 - 1
 #: Most actions one evaluation may run (episodes * max_actions; shipped: 30 * 20 = 600).
 MAX_EVALUATION_ACTIONS = 100_000
-_BOOL_WORDS = ("true", "false", "yes", "no", "on", "off")
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
 
 
 class ObjectFilter(StrictModel):
@@ -56,13 +62,18 @@ class ObjectFilter(StrictModel):
 
     @model_validator(mode="after")
     def _finite_filters(self) -> ObjectFilter:
-        for key, want in (self.model_extra or {}).items():
+        extra = self.model_extra or {}
+        for key, want in extra.items():
             if isinstance(want, float) and not math.isfinite(want):
                 raise key_error(key, f"expected a finite number, got {want!r}")
             if isinstance(want, int | float) and not isinstance(want, bool) \
                     and abs(want) > MAX_FILTER:
                 raise key_error(key, f"expected a number in [-{MAX_FILTER:g}, {MAX_FILTER:g}], "
                                      f"got {want!r}")
+        for key, low in extra.items():  # an empty interval matches nothing (never terminates)
+            high = extra.get(key[:-4] + "_max") if key.endswith("_min") else None
+            if _is_number(low) and _is_number(high) and low > high:
+                raise key_error(key[:-4] + "_max", f"expected >= {key} ({low:g}), got {high:g}")
         return self
 
     def tests(self) -> dict[str, Any]:
@@ -134,7 +145,8 @@ class EvaluationConfig(StrictModel):
 class TaskConfig(StrictModel):
     """A task file: the episode rules and rewards of a task, and how it is learned."""
 
-    name: str = "forage"
+    name: str = Field("forage", description="label written into run folders; an experiment's "
+                                            "job folder name, so one path component")
     rewards: list[RewardRule] = Field(default_factory=lambda: [RewardRule(event="picked", reward=1.0)])
     terminate_when: ObjectFilter | None = Field(default_factory=ObjectFilter)
     gamma: float = Field(0.9, ge=0, le=0.999, allow_inf_nan=False,
@@ -147,19 +159,26 @@ class TaskConfig(StrictModel):
     evaluation: EvaluationConfig = Field(default_factory=EvaluationConfig)
     learning: LearningConfig = Field(default_factory=LearningConfig)
 
+    @field_validator("name")
+    @classmethod
+    def _folder_name(cls, v: str) -> str:
+        if not _NAME.fullmatch(v):  # '../../X', '/abs', 'a/b', '' and '.' are not folder names
+            raise PydanticCustomError(
+                "task_name", "expected a name of at most 100 letters, digits and . _ + - "
+                             "starting with a letter, digit or _ (it names a folder)")
+        return v
+
     @field_validator("start_holding", mode="before")
     @classmethod
     def _probability(cls, v: Any) -> bool | float:
-        if isinstance(v, bool) or isinstance(v, str) and v.strip().lower() in _BOOL_WORDS:
-            return v  # pydantic reads 'true' / 'false' / 'yes' / 'no' as booleans
+        if isinstance(v, bool):
+            return v
+        if isinstance(v, str):  # a quoted "false" or "0.5" is a string, not what it reads as
+            raise PydanticCustomError("probability", "expected true, false or a probability "
+                                                     "in [0, 1], unquoted (a quoted string)")
         p: float | None = None
         if isinstance(v, int | float):
             p = float(v)
-        elif isinstance(v, str):
-            try:
-                p = float(v)
-            except ValueError:
-                p = None
         if p is None or not 0.0 <= p <= 1.0:  # NaN fails the comparison too
             raise PydanticCustomError("probability",
                                       "expected true, false or a probability in [0, 1]")

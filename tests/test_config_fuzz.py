@@ -61,14 +61,18 @@ VALUES = {
     "list": "[1, 2]",
     "null": "null",
     "deeply nested": "[" * 200 + "]" * 200,
+    "quoted boolean": '"false"',  # a string that reads as false: not a boolean (nor a number)
 }
 KEY_DAMAGES = ("duplicate key", "unknown key")
-FILE_DAMAGES = ("truncated file", "binary garbage")
-DAMAGES = (*VALUES, *KEY_DAMAGES, *FILE_DAMAGES)
+FILE_DAMAGES = ("truncated file", "binary garbage", "empty file")
+#: Damages found by hand (issue 20), each a whole edited file (:func:`known_cases`).
+KNOWN = "known bad"
+DAMAGES = (*VALUES, *KEY_DAMAGES, *FILE_DAMAGES, KNOWN)
 #: Damages that no key may accept (accepting them is nonsense), whatever the key.
-NEVER_VALID = {"huge", "inf", "nan", "list", "deeply nested", *KEY_DAMAGES, "binary garbage"}
+NEVER_VALID = {"huge", "inf", "nan", "list", "deeply nested", *KEY_DAMAGES, "binary garbage",
+               "empty file", KNOWN}
 #: ... and those no numeric or boolean key may accept.
-NEVER_VALID_FOR_NUMBERS = {"wrong type", "string"}
+NEVER_VALID_FOR_NUMBERS = {"wrong type", "string", "quoted boolean"}
 
 
 #: The representation a task's train-policy run uses, by world kind (an arg-less baseline).
@@ -220,14 +224,52 @@ def cases(rng: random.Random) -> list[Case]:
                         bytes(rng.randrange(256) for _ in range(300)), False))
         out.append(Case(rel, "control", "binary garbage",
                         bytes(rng.randrange(32) for _ in range(100)), False))
-    return out
+        out.append(Case(rel, "", "empty file", b"", False))  # ran on every default unseen
+        out.append(Case(rel, "comments", "empty file", b"# only a comment\n", False))
+    return out + known_cases()
+
+
+def _edited(config: str, edit: dict[str, object]) -> bytes:
+    """A shipped config with dotted keys set (comments dropped: the file is re-dumped)."""
+    data = yaml.safe_load((CONFIGS / config).read_text(encoding="utf-8"))
+    for dotted, value in edit.items():
+        *parents, last = dotted.split(".")
+        node = data
+        for k in parents:
+            node = node.setdefault(k, {})
+        node[last] = value
+    return yaml.safe_dump(data, sort_keys=False).encode()
+
+
+def known_cases() -> list[Case]:
+    """The damaged configs that got through before (issue 20, section 3): quoted booleans,
+    a filter that can never match, a negative Minigrid option, task names that are not one
+    folder name. Each must be a one-line error."""
+    task_names = ("../../../../X", "/tmp/afford-abs-task", "a/b", "", ".", "..")
+    edits: list[tuple[str, str, dict[str, object]]] = [
+        ("tasks/explore.yaml", "start_holding", {"start_holding": "false"}),
+        ("tasks/forage.yaml", "learning.split.enabled", {"learning.split.enabled": "false"}),
+        ("tasks/forage-red.yaml", "learning.split.grow", {"learning.split.grow": "no"}),
+        ("conditions.yaml", "prune_rules", {"prune_rules": "false"}),
+        ("experiments/paper.yaml", "figure1.enabled", {"figure1.enabled": "false"}),
+        ("tasks/forage.yaml", "terminate_when", {"terminate_when": {"size_min": 300,
+                                                                     "size_max": 200}}),
+        ("tasks/forage-red.yaml", "rewards.0",
+         {"rewards": [{"event": "picked", "size_min": 50, "size_max": 10, "reward": 1.0}]}),
+        ("world/minigrid-doorkey.yaml", "options.max_steps", {"options": {"max_steps": -5}}),
+        *[("tasks/forage.yaml", f"name={n!r}", {"name": n}) for n in task_names],
+    ]
+    return [Case(config, key, KNOWN, _edited(config, edit), False)
+            for config, key, edit in edits]
 
 
 def sample(all_cases: list[Case], rng: random.Random, per_damage: int = 1,
            per_target: int = 2) -> list[Case]:
-    """``per_damage`` cases of every damage kind and ``per_target`` more of every command."""
+    """``per_damage`` cases of every damage kind and ``per_target`` more of every command (the
+    known bad cases are tested by their own test)."""
     picked: list[Case] = []
-    for damage in DAMAGES:
+    all_cases = [c for c in all_cases if c.damage != KNOWN]
+    for damage in DAMAGES[:-1]:
         group = [c for c in all_cases if c.damage == damage]
         picked += rng.sample(group, min(per_damage, len(group)))
     for target in sorted({c.target for c in all_cases}):
@@ -401,6 +443,17 @@ def test_damaged_configs_sample(log: Path) -> None:
     todo = sample(cases(random.Random(SEED)), random.Random(SEED))
     assert 15 <= len(todo) <= 30
     _check(run_all(todo, log))
+
+
+def test_known_bad_configs(log: Path) -> None:
+    """The damaged configs that ran silently before (issue 20): each is a one-line error
+    naming the file and the key, and nothing is written."""
+    todo = known_cases()
+    outcomes = run_all(todo, log)
+    _check(outcomes)
+    for o in outcomes:  # the key is named (a task name: key 'name')
+        key = o.case.key.split("=")[0].split(".")[0]
+        assert f"key '{key}" in o.detail, o.detail
 
 
 @pytest.mark.slow

@@ -19,6 +19,12 @@ from afford.config import StrictModel, key_error
 EXTRA_HINT = "pip install 'afford[minigrid]' (or: pip install minigrid)"
 #: Largest goto timeout (primitive steps); a 16x16 grid needs well under 100.
 MAX_TIMEOUT = 10_000
+#: Ranges of the integer options of gymnasium.make that Minigrid itself does not check (a
+#: negative ``max_steps`` ran episodes truncated at every step, without a word).
+OPTION_RANGES: dict[str, tuple[int, int]] = {
+    "max_steps": (1, 100_000), "size": (3, 100), "width": (3, 100), "height": (3, 100),
+    "agent_view_size": (3, 99), "numObjs": (1, 100), "num_dists": (0, 100),
+}
 
 
 class SkillsConfig(StrictModel):
@@ -70,6 +76,12 @@ def check_env(env_id: str, options: dict[str, Any]) -> None:
                                f"{', '.join(known[:3])} ({len(known)} known), got {env_id!r}")
     if "render_mode" in options:
         raise key_error("options.render_mode", "the world never renders; remove the key")
+    for name, (low, high) in OPTION_RANGES.items():
+        v = options.get(name)
+        if name in options and (isinstance(v, bool) or not isinstance(v, int)
+                                or not low <= v <= high):
+            raise key_error(f"options.{name}", f"expected an integer in [{low}, {high}], got "
+                                               f"{v!r}")
     try:
         env = make(env_id, options)
     except NotMinigridError as e:
