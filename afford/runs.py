@@ -150,7 +150,8 @@ def check_resumable_dir(path: Path, marker: str, option: str = "--out") -> None:
     if path.exists() and not path.is_dir():
         raise AffordError(f"{option} {path}: expected a folder, got a file")
     check_creatable(path, option)
-    if path.is_dir() and any(path.iterdir()) and not (path / marker).is_file():
+    if path.is_dir() and any(p.name != LOCK for p in path.iterdir()) \
+            and not (path / marker).is_file():
         raise AffordError(f"{path}: not empty and holds no {marker}; expected a new or empty "
                           f"folder, or one to resume")
 
@@ -199,7 +200,7 @@ def _remove_empty(folders: list[Path]) -> None:
             return
 
 
-def _mkdtemp(final: Path, made: list[Path]) -> Path:
+def _mkdtemp(final: Path, made: list[Path], option: str = "--out") -> Path:
     for attempt in range(3):
         try:
             tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=final.parent))
@@ -207,16 +208,29 @@ def _mkdtemp(final: Path, made: list[Path]) -> Path:
             os.umask(umask)
             os.chmod(tmp, 0o777 & ~umask)  # an ordinary folder once it is renamed
             return tmp
-        except FileNotFoundError:  # a failing sibling removed the (then empty) parent: again
-            if attempt < 2:
-                final.parent.mkdir(parents=True, exist_ok=True)
-                continue
-            raise
         except OSError as e:
-            _remove_empty(made)
-            raise AffordError(f"{final.parent}: cannot create a folder there ({e.strerror})"
-                              ) from None
+            if isinstance(e, FileNotFoundError) and attempt < 2 and not final.parent.exists():
+                final.parent.mkdir(parents=True, exist_ok=True)  # a failing sibling removed
+                continue  # the (then empty) parent: again
+            _remove_empty(made)  # named as given, not the hidden temporary folder
+            raise AffordError(f"{option} {final}: cannot create it in {final.parent} "
+                              f"({e.strerror})") from None
     raise AssertionError("unreachable")
+
+
+def _named(e: OSError, tmp: Path, stands_for: Path) -> OSError:
+    """``e`` naming the output instead of the temporary folder ``tmp`` that stands for
+    ``stands_for`` (a file in ``tmp`` -> the same name in ``stands_for``); an error naming no
+    file (a full disk in the log writer) names ``stands_for``."""
+    name = e.filename
+    if name is None:
+        shown = stands_for
+    else:
+        try:
+            shown = stands_for / Path(os.fsdecode(name)).relative_to(tmp)
+        except ValueError:
+            return e
+    return OSError(e.errno, e.strerror or str(e), str(shown))
 
 
 @contextmanager
@@ -239,19 +253,28 @@ def staged_run_dir(final: Path | str, force: bool = False,
         warnings.warn(f"{old}: left by a killed run into {final} (or one still running); "
                       f"salvage its experiences.mcap (afford learn-conditions --salvage or "
                       f"afford replay read it) or delete the folder", stacklevel=3)
-    with _temporary_sibling(final) as tmp:
+    with _temporary_sibling(final, final, option) as tmp:
         yield tmp
     _move_dir_into_place(tmp, final, force)
 
 
 @contextmanager
-def _temporary_sibling(target: Path) -> Iterator[Path]:
+def _temporary_sibling(target: Path, stands_for: Path, option: str = "--out") -> Iterator[Path]:
     """A new hidden folder ``.NAME.tmp-XXXXXXXX`` next to ``target`` (its parents made as
-    needed); deleted, with the parents made for it, when the block raises."""
+    needed); deleted, with the parents made for it, when the block raises. An OSError of the
+    block names the output (``stands_for``: the folder the temporary one stands for), not the
+    hidden temporary name (:func:`_named`)."""
     made = _make_parents(target.parent)
-    tmp = _mkdtemp(target, made)
+    tmp = _mkdtemp(target, made, option)
     try:
         yield tmp
+    except OSError as e:
+        shutil.rmtree(tmp, ignore_errors=True)
+        _remove_empty(made)
+        named = _named(e, tmp, stands_for)
+        if named is e:
+            raise
+        raise named from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         _remove_empty(made)
@@ -303,8 +326,14 @@ def staged_files(main: Path | str, others: Sequence[Path] = (), force: bool = Fa
     if any(p.parent != main.parent for p in others):
         raise ValueError("staged_files: side files must be in the main file's folder")
     check_new_files(main, others, force, option)
-    with _temporary_sibling(main) as tmp:
+    with _temporary_sibling(main, main.parent, option) as tmp:
         yield tmp
+    kept = f"the new files are kept in {tmp}"
+    if not force:  # another run may have written them meanwhile: never replace its output
+        for p in (main, *others):
+            if p.exists() or p.is_symlink():
+                raise AffordError(f"{p}: written by another run while this one ran; {kept} "
+                                  f"(use --force to replace it)")
     try:
         main.unlink(missing_ok=True)
         for p in others:
@@ -312,8 +341,80 @@ def staged_files(main: Path | str, others: Sequence[Path] = (), force: bool = Fa
                 os.replace(tmp / p.name, p)
             else:
                 p.unlink(missing_ok=True)
-        os.replace(tmp / main.name, main)
+        if force:
+            os.replace(tmp / main.name, main)
+        else:  # no-clobber and atomic: a link fails if another run's file appeared meanwhile
+            try:
+                os.link(tmp / main.name, main)
+            except FileExistsError:
+                raise
+            except OSError:  # a file system without hard links: checked just above
+                os.replace(tmp / main.name, main)
+            else:
+                os.unlink(tmp / main.name)
+    except FileExistsError:
+        raise AffordError(f"{main}: written by another run while this one ran; {kept} (use "
+                          f"--force to replace it)") from None
     except OSError as e:
-        raise AffordError(f"{main}: cannot move the output into place ({e.strerror}); the "
-                          f"new files are kept in {tmp}") from None
+        raise AffordError(f"{main}: cannot move the output into place ({e.strerror}); "
+                          f"{kept}") from None
     shutil.rmtree(tmp, ignore_errors=True)
+
+
+#: The lock file of a folder a run writes into over time (``afford experiment``): hidden, it
+#: holds the pid of the process that holds the lock.
+LOCK = ".afford.lock"
+
+
+@contextmanager
+def folder_lock(folder: Path | str, what: str) -> Iterator[None]:
+    """Hold an exclusive lock on ``folder`` (created if needed) while the block runs, so that a
+    second process writing into it (``what``, e.g. ``afford experiment``) fails at once with a
+    one-line error, before it writes anything, instead of mixing its files with the first's.
+
+    The lock is ``flock`` on ``FOLDER/.afford.lock`` (released by the kernel if the process
+    dies; a lock file left by a killed run is reused). The file is removed when the block
+    ends, and so is ``folder`` if this call created it and nothing else was written. Without
+    ``fcntl`` (Windows) nothing is locked."""
+    folder = Path(folder)
+    made = _make_parents(folder)
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield
+        return
+    path = folder / LOCK
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as e:
+            _remove_empty(made)
+            raise AffordError(f"{folder}: cannot create the lock file {LOCK} ({e.strerror})"
+                              ) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                pid = os.read(fd, 32).decode("ascii", "replace").strip() or "?"
+            finally:
+                os.close(fd)
+            raise AffordError(f"{folder}: another {what} is writing into this folder (pid {pid}); "
+                              f"wait for it to finish, or choose another --out") from None
+        try:  # the holder may have removed the file between our open and our lock: again
+            same = os.path.samestat(os.fstat(fd), os.stat(path))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        try:
+            os.unlink(path)
+        except OSError:
+            pass
+        os.close(fd)
+        _remove_empty(made)

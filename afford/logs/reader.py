@@ -92,15 +92,20 @@ class Log:
 
 def config_of(metadata: dict[str, dict[str, str]], path: Path) -> JSONDict | None:
     """The resolved config a run logged (metadata ``config``), or None."""
-    import yaml
+    from afford.config import MAX_BYTES, parse_yaml
+    from afford.errors import ConfigError
 
     text = metadata.get("config", {}).get("yaml")
     if not text:
         return None
-    try:
-        cfg = yaml.safe_load(text)
-    except yaml.YAMLError:
-        raise LogError(f"{path}: metadata 'config' is not valid YAML") from None
+    if len(text) > MAX_BYTES:  # a resolved config is a few KiB; parsing 30 MB takes a minute
+        raise LogError(f"{path}: metadata 'config' is larger than {MAX_BYTES // (1 << 20)} MiB "
+                       f"({len(text)} characters); expected a resolved config of at most "
+                       f"{MAX_BYTES} characters")
+    try:  # the bounded loader of config files: depth, aliases and duplicate keys limited
+        cfg = parse_yaml(text, "metadata 'config'")
+    except ConfigError as e:
+        raise LogError(f"{path}: {e}") from None
     if cfg is not None and not isinstance(cfg, dict):
         raise LogError(f"{path}: metadata 'config': expected a mapping, got "
                        f"{type(cfg).__name__}")

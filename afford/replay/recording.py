@@ -10,14 +10,21 @@ or state labels), a few small fields per experience for the series and the state
 need the whole run and are sent at the end. The rows are the ones the whole-log timeline has.
 
 The sinks are a temporary file next to the output (renamed to the output at the end, so a failed
-replay never leaves a half-written ``replay.rrd``) and, with ``--connect``, a running viewer. A
+replay never leaves a half-written ``replay.rrd``; Rerun writes it through a pipe,
+:class:`_RrdPump`, so that a full disk is one line naming the output) and, with ``--connect``,
+a running viewer. A
 progress bar (rich, transient; off with ``progress=False``) counts the experiences replayed.
 """
 
 from __future__ import annotations
 
+import errno
+import os
+import tempfile
+import threading
 import time
-from collections.abc import Iterator
+import warnings
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -185,11 +192,12 @@ def _progress(console: Console, enabled: bool) -> Progress:
     return progress_bar("replay", console, enabled, field="stage", percent=True)
 
 
-def _sinks(tmp: Path, url: str | None, host: str | None, port: int) -> tuple[list[Any], list[str]]:
-    """The file sink, plus the viewer's when one is listening; and the viewer report."""
+def _sinks(file_sink: Any, url: str | None, host: str | None,
+           port: int) -> tuple[list[Any], list[str]]:
+    """The file's sink, plus the viewer's when one is listening; and the viewer report."""
     import rerun as rr
 
-    sinks: list[Any] = [rr.FileSink(str(tmp))]
+    sinks: list[Any] = [file_sink]
     msgs: list[str] = []
     if url is not None and host is not None:
         if port_open(host, port, timeout=1.0):
@@ -201,12 +209,107 @@ def _sinks(tmp: Path, url: str | None, host: str | None, port: int) -> tuple[lis
     return sinks, msgs
 
 
+class _RrdPump:
+    """Rerun's file sink writes into a pipe; a thread here copies the pipe to the ``.rrd``.
+
+    Rerun writes its file from a thread of its own, and a failed write there (a full disk, a
+    file-size limit such as ``ulimit -f``) ended in a log line, ``RuntimeError: Flush timed
+    out`` or ``File-writer thread shut down prematurely``, and could leave the process unable
+    to exit. Through the pipe, Rerun's writes never fail: the copy here does, with an
+    :class:`OSError` that :meth:`close` raises naming the output (``name``, the ``--out``
+    path, not the temporary one); after a failed write the pipe is still drained, so Rerun
+    never blocks. Without named pipes (Windows) Rerun writes the file itself."""
+
+    def __init__(self, path: Path, name: Path) -> None:
+        import rerun as rr
+
+        self.path, self.name = path, name
+        self.error: OSError | None = None
+        self.thread: threading.Thread | None = None
+        self._dir: tempfile.TemporaryDirectory[str] | None = None
+        if not hasattr(os, "mkfifo"):
+            self.sink = rr.FileSink(str(path))
+            return
+        self._dir = tempfile.TemporaryDirectory(prefix="afford-replay-")
+        self.fifo = Path(self._dir.name) / "rrd.pipe"
+        os.mkfifo(self.fifo, 0o600)
+        self.thread = threading.Thread(target=self._copy, name="afford-rrd-pipe", daemon=True)
+        self.thread.start()
+        self.sink = rr.FileSink(str(self.fifo))
+
+    def _fail(self, e: OSError) -> None:
+        if self.error is None:
+            self.error = OSError(e.errno, e.strerror, str(self.name))
+
+    def _copy(self) -> None:
+        try:
+            with open(self.fifo, "rb", buffering=0) as src:  # until Rerun opens it
+                try:
+                    dst: Any = open(self.path, "wb")  # noqa: SIM115 - closed below
+                except OSError as e:
+                    self._fail(e)
+                    dst = None
+                while chunk := src.read(1 << 16):
+                    if dst is None:
+                        continue  # keep draining: Rerun must never block on the pipe
+                    try:
+                        dst.write(chunk)
+                    except OSError as e:
+                        self._fail(e)
+                        dst.close() if not dst.closed else None
+                        dst = None
+                if dst is not None:
+                    try:
+                        dst.flush()
+                        os.fsync(dst.fileno())
+                        dst.close()
+                    except OSError as e:
+                        self._fail(e)
+        except OSError as e:
+            self._fail(e)
+
+    def check(self) -> None:
+        """Raise the copy's first write error, if any (the disk filled up: stop)."""
+        if self.error is not None:
+            raise self.error
+
+    def _unblock(self) -> None:
+        """Open the pipe's writing end once (non-blocking), so a reader still waiting for
+        Rerun to open it sees the end of the file."""
+        try:
+            os.close(os.open(self.fifo, os.O_WRONLY | os.O_NONBLOCK))
+        except OSError:
+            pass
+
+    def close(self, timeout: float = 60.0) -> None:
+        """Wait for the copy (Rerun has closed its end); raise its first write error."""
+        if self.thread is not None:
+            self.thread.join(timeout)
+            if self.thread.is_alive():
+                self._unblock()
+                self.thread.join(1.0)
+                raise OSError(errno.ETIMEDOUT, f"the recording was not finished within "
+                                               f"{timeout:.0f} s", str(self.name))
+        self.cleanup()
+        if self.error is not None:
+            raise self.error
+
+    def cleanup(self) -> None:
+        if self.thread is not None and self.thread.is_alive():
+            self._unblock()
+            self.thread.join(5.0)
+        if self._dir is not None:
+            self._dir.cleanup()
+            self._dir = None
+
+
 class _Replay:
     """One replay in progress: the stream, the clocks and what the run-wide parts need."""
 
     def __init__(self, inp: RunInputs, rec: Any, keep: set[int] | None, prog: Progress,
-                 bar: Any) -> None:
+                 bar: Any, check: Callable[[], None] = lambda: None) -> None:
         self.inp, self.rec, self.keep, self.prog, self.bar = inp, rec, keep, prog, bar
+        self.check = check  # raises when writing the file failed (a full disk)
         self.offsets: dict[int, float] = {}
         self.acc = 0.0
         self.lite: list[_Lite] | None = None
@@ -251,6 +354,7 @@ class _Replay:
             self.prog.advance(self.bar, tl.experiences)
             if batch.experiences >= BATCH:
                 batch.send(self.rec)
+                self.check()
                 batch = _Batch()
         batch.send(self.rec)
         return self._finish()
@@ -363,20 +467,34 @@ def run_replay(run: Path | str, out: Path | None = None, spawn: bool = False,
             tmp = staging / out.name
             total = inp.reader.total if keep is None else None
             bar = prog.add_task("replay", total=total, stage="replaying the log")
-            sinks, viewer_msgs = _sinks(tmp, url, host, port)
+            pump = _RrdPump(tmp, out)
+            sinks, viewer_msgs = _sinks(pump.sink, url, host, port)
             rec = rr.RecordingStream("afford", recording_id=f"afford-replay-{inp.run_dir.name}")
             try:
                 rec.set_sinks(*sinks)
                 rec.send_recording_name(inp.run_dir.name)
-                replay = _Replay(inp, rec, keep, prog, bar)
-                tl = replay.run()
+                replay = _Replay(inp, rec, keep, prog, bar, pump.check)
+                with warnings.catch_warnings(record=True) as said:  # the reader's, shown below
+                    warnings.simplefilter("always")
+                    tl = replay.run()
                 if keep is not None and tl.experiences == 0:
                     raise AffordError(f"--episodes: no experiences in episodes {episodes!r} of "
                                       f"{inp.log.path}")
+                if tl.experiences == 0:  # no recording; what the reader said, in the one line
+                    prefix = f"{inp.log.path}: "
+                    why = "; ".join(str(w.message).removeprefix(prefix) for w in said)
+                    raise LogError(f"{prefix}no readable experiences to replay"
+                                   + (f" ({why})" if why else ""))
+                for w in said:
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+                pump.check()
                 rec.flush(timeout_sec=10.0)
                 rec.disconnect()
+                pump.close()
             except BaseException:
+                rec.disconnect()
                 del rec
+                pump.cleanup()
                 tmp.unlink(missing_ok=True)
                 raise
             del rec
