@@ -65,7 +65,7 @@ from afford.report import (
     write_results_index,
 )
 from afford.resources import config_dir, config_path
-from afford.runs import check_resumable_dir
+from afford.runs import check_resumable_dir, folder_lock
 from afford.summary import ExpectedSplit
 
 # ---------------------------------------------------------------------------------------------
@@ -240,8 +240,9 @@ def check_referenced(cfg: ExperimentConfig, source: str) -> None:
     if cfg.figure1.enabled:
         load_task(cfg.exploration.task, kind_of(load_world_config(cfg.figure1.world)))
     names = [load_task(t, kind).name for t in cfg.tasks]
-    if len(set(names)) != len(names):
-        raise ConfigError(f"{source}: key 'tasks': expected tasks with distinct names, got {names}")
+    if len({n.casefold() for n in names}) != len(names):  # their job folders must differ, also
+        raise ConfigError(f"{source}: key 'tasks': expected tasks with distinct names (ignoring "
+                          f"case: they name job folders), got {names}")  # on macOS / Windows
     for key, lab in [(f"labellings[{i}].tasks", x) for i, x in enumerate(cfg.labellings)] + [
             (f"full.labellings[{i}].tasks", x) for i, x in enumerate(cfg.full.labellings or [])]:
         for t in lab.tasks or []:
@@ -523,8 +524,18 @@ def run_experiment(cfg: ExperimentConfig, run_dir: Path, workers: int | None = N
 
     ``backend`` is a :class:`Backend` (left open for the caller to close), a backend name for
     :func:`afford.backends.make_backend`, or None: ``serial`` when ``workers == 1``, else
-    ``local``.
+    ``local``. One experiment at a time writes into a folder (:func:`afford.runs.folder_lock`:
+    a second one fails at once, before writing anything).
     """
+    check_resumable_dir(Path(run_dir), "experiment.yaml")
+    with folder_lock(run_dir, "afford experiment"):
+        return _run_experiment(cfg, Path(run_dir), workers, seeds, full, console, backend,
+                               progress)
+
+
+def _run_experiment(cfg: ExperimentConfig, run_dir: Path, workers: int | None, seeds: int | None,
+                    full: bool, console: Console | None, backend: Backend | str | None,
+                    progress: bool) -> ExperimentResult:
     console = console or Console()
     t0 = time.perf_counter()
     run_dir = Path(run_dir)

@@ -164,8 +164,16 @@ def _read(logs: Sequence[Path], policy: str, add: Any, start: Any = None
     world: str | None = None
     total = 0
     sources: list[dict[str, Any]] = []
-    for lp in logs:
-        path = resolve_log_path(lp)
+    paths = [resolve_log_path(lp) for lp in logs]
+    digests: list[str] = []
+    for path in paths:  # one log given twice would put copies of experiences in the held-out set
+        digest = _sha256(path)
+        if digest in digests:
+            first = paths[digests.index(digest)]
+            raise AffordError(f"{path}: the same log as {first} (equal sha256 {digest[:16]}...); "
+                              f"expected each log once")
+        digests.append(digest)
+    for path, digest in zip(paths, digests, strict=True):
         n = 0
         try:
             with open_log(path, policy=policy, topics=(TOPIC_EXPERIENCE,)) as log:
@@ -189,7 +197,7 @@ def _read(logs: Sequence[Path], policy: str, add: Any, start: Any = None
             if getattr(e, "loss", False):  # strict reading lost something salvage would read
                 raise LogError(f"{e}; learn from what is intact with --salvage") from None
             raise
-        src: dict[str, Any] = {"path": str(path), "sha256": _sha256(path), "experiences": n,
+        src: dict[str, Any] = {"path": str(path), "sha256": digest, "experiences": n,
                                "truncated": truncated}
         if problems:
             src["skipped"] = problems

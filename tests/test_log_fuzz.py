@@ -215,7 +215,7 @@ def fixed_cases(base: Base) -> list[Case]:
         Case("foreign MCAP", foreign_mcap(), intact=False, replay=True),
         Case("foreign MCAP, unchunked", foreign_mcap(chunked=False), intact=False),
         Case("afford channels, no messages", empty_afford_mcap(base.path.parent.parent),
-             intact=False),
+             intact=False, replay=True),
         Case("flip in chunk 1", flip(d, s1 + n1 // 2), replay=True),
         *[Case(f"flip in chunk {k}", flip(d, ch[k][0] + ch[k][1] // 3)) for k in (0, 2)],
         Case("zeroed chunk 1", overwrite(d, s1, bytes(n1))),
@@ -305,6 +305,14 @@ def fixed_cases(base: Base) -> list[Case]:
                                       if n == "afford" else m), intact=False),
         Case("config not YAML", rewrite(base, metadata=lambda n, m: {"yaml": "a: [b"}
                                         if n == "config" else m), replay=True),
+        # the metadata config is read with the bounded loader of config files (issue 20)
+        Case("config nested 3000 deep", rewrite(base, metadata=lambda n, m: {
+            "yaml": "world: " + "[" * 3000 + "]" * 3000 + "\n"} if n == "config" else m),
+            replay=True),
+        Case("config of 2 MiB", rewrite(base, metadata=lambda n, m: {
+            "yaml": m["yaml"] + "junk: [" + "0, " * 700_000 + "0]\n"} if n == "config" else m),
+            replay=True),
+        Case("cut before the first experience", d[:ch[0][0]], intact=False, replay=True),
         Case("a foreign channel beside", rewrite(base, extra_channel=True)),
     ]
     return cases
@@ -519,6 +527,18 @@ def test_fuzz_damaged_logs(base: Base, tmp_path: Path) -> None:
     assert "no afford channels" in by[("foreign MCAP", "replay")].detail
     for name in ("flip in the summary", "flip in the footer", "flip in the closing magic"):
         assert by[(name, "learn-conditions")].cls == "clean", by[(name, "learn-conditions")]
+    # issue 20: a metadata config nested 3000 deep (was a RecursionError) or of 2 MiB (30 MB
+    # took replay 64 s) is a one-line error naming the log and the key; learn-conditions does
+    # not read it
+    for name, why in (("config nested 3000 deep", "nested deeper than 50 levels"),
+                      ("config of 2 MiB", "larger than 1 MiB")):
+        o = by[(name, "replay")]
+        assert o.cls == "error" and "metadata 'config'" in o.detail and why in o.detail, o
+        assert by[(name, "learn-conditions")].cls == "clean"
+    # a log with no readable experience is no recording (it was exit 0, an empty .rrd)
+    for name in ("afford channels, no messages", "cut before the first experience"):
+        o = by[(name, "replay")]
+        assert o.cls == "error" and "no readable experiences" in o.detail, o
 
 
 @pytest.mark.slow

@@ -81,8 +81,9 @@ def build_representation(spec: str, world_kind: Any, world_cfg: Any,
     if kind != "acquired":
         try:
             return world_kind.representations[kind](arg, world_cfg)
-        except ValueError:
-            raise bad_spec(spec, representation_syntax(world_kind)) from None
+        except ValueError as e:  # the factory's reason: "expected N in [0.01, 100000] (mm)"
+            raise AffordError(f"{bad_spec(spec, representation_syntax(world_kind))}: "
+                              f"{' '.join(str(e).split())}") from None
     if arg is not None:
         raise bad_spec(spec, representation_syntax(world_kind))
     if acquired is None:

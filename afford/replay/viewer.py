@@ -8,6 +8,7 @@ regardless.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -16,6 +17,9 @@ from pathlib import Path
 from urllib.parse import urlparse
 
 from afford.errors import AffordError
+
+#: A host name (letters, digits, dots, hyphens, underscores) or an IPv6 address.
+_HOST = re.compile(r"[A-Za-z0-9_]([A-Za-z0-9._-]*[A-Za-z0-9_])?|[0-9A-Fa-f:.]*:[0-9A-Fa-f:.%A-Za-z]*")
 
 
 def normalize_url(url: str) -> tuple[str, str, int]:
@@ -34,6 +38,9 @@ def normalize_url(url: str) -> tuple[str, str, int]:
     if p.scheme in ("http", "https"):
         p = p._replace(scheme=f"rerun+{p.scheme}")
     host = p.hostname or "127.0.0.1"
+    if not _HOST.fullmatch(host) or any(c.isspace() for c in u):  # "not a url": not a host
+        raise AffordError(f"--connect: expected a URL like rerun+http://127.0.0.1:9876/proxy, "
+                          f"HOST:PORT or a port, got {url!r}")
     try:
         port = p.port or (443 if p.scheme.endswith("https") else 9876)
     except ValueError:

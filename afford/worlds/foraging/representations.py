@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from afford.policy.states import Representation
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import MAX_DISTANCE, WorldConfig
 from afford.worlds.foraging.types import Snapshot
 
 #: Labels of the expert representation, in the order of Figure 2(a).
@@ -94,6 +94,12 @@ def expert(arg: str | None, world: WorldConfig) -> Representation:
     return ExpertRepresentation(world)
 
 
+#: Range of ``discretized:N``'s bin size, mm: from a hundredth of a millimetre to the largest
+#: arena side (``MAX_DISTANCE``), beyond which every size and distance falls in bin 0.
+MIN_BIN_MM = 0.01
+MAX_BIN_MM = MAX_DISTANCE
+
+
 def discretized(arg: str | None, world: WorldConfig) -> Representation:
     """``discretized:N``: sizes and distances binned to N mm."""
     try:
@@ -102,6 +108,8 @@ def discretized(arg: str | None, world: WorldConfig) -> Representation:
         n = float("nan")
     if not (n > 0 and math.isfinite(n)):
         raise ValueError(f"expected N > 0 (mm), got {arg!r}")
+    if not MIN_BIN_MM <= n <= MAX_BIN_MM:  # 1e308: one bin for everything; 1e-300: no two alike
+        raise ValueError(f"expected N in [{MIN_BIN_MM:g}, {MAX_BIN_MM:g}] (mm), got {arg!r}")
     return DiscretizedRepresentation(n)
 
 
