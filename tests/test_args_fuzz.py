@@ -436,15 +436,16 @@ def _one_line_naming(rc: int | None, output: str, left: list[tuple[str, str]], n
 
 @pytest.mark.skipif(not hasattr(os, "fork") or sys.platform == "win32",
                     reason="needs POSIX resource limits (ulimit -f)")
+@pytest.mark.parametrize("kib", [16, 64])
 @pytest.mark.parametrize("name,args", FULL_DISK, ids=[n for n, _ in FULL_DISK])
-def test_file_size_limit(base: Path, name: str, args: list[str]) -> None:
-    """Under ``ulimit -f`` (64 KiB) a command whose output outgrows it ends with one line
+def test_file_size_limit(base: Path, name: str, args: list[str], kib: int) -> None:
+    """Under ``ulimit -f`` (16 or 64 KiB) a command whose output outgrows it ends with one line
     naming the output and exit status 1, within the timeout; nothing is left (replay ended in
     ``RuntimeError: Flush timed out`` / ``File-writer thread shut down prematurely``)."""
     import resource
 
     def limit() -> None:
-        resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (kib * 1024, kib * 1024))
 
     rc, output, left = _full_disk_case(base, args, "big", limit)
     shown = "big.rrd" if name == "replay" else "big"

@@ -20,6 +20,8 @@ Modules, in the order a replay runs through them:
 - :mod:`~afford.replay.timeline`: everything the recording shows, as plain data (pure);
 - :mod:`~afford.replay.senders`: send a timeline to a Rerun recording stream, and the blueprint;
 - :mod:`~afford.replay.viewer`: ``--connect`` and ``--spawn``;
+- :mod:`~afford.replay.rrdpipe`: the ``.rrd`` file, written through a pipe (a full disk is an
+  error of this process, naming the output);
 - :mod:`~afford.replay.recording`: :func:`run_replay`, tying them together.
 
 Entity layout (every path is listed in :data:`ENTITY_PATHS` and :data:`GRAPH_PATHS`)::

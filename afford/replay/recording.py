@@ -10,18 +10,13 @@ or state labels), a few small fields per experience for the series and the state
 need the whole run and are sent at the end. The rows are the ones the whole-log timeline has.
 
 The sinks are a temporary file next to the output (renamed to the output at the end, so a failed
-replay never leaves a half-written ``replay.rrd``; Rerun writes it through a pipe,
-:class:`_RrdPump`, so that a full disk is one line naming the output) and, with ``--connect``,
-a running viewer. A
+replay never leaves a half-written ``replay.rrd``; written through a pipe, :mod:`.rrdpipe`, so a
+full disk is one line naming the output) and, with ``--connect``, a running viewer. A
 progress bar (rich, transient; off with ``progress=False``) counts the experiences replayed.
 """
 
 from __future__ import annotations
 
-import errno
-import os
-import tempfile
-import threading
 import time
 import warnings
 from collections.abc import Callable, Iterator
@@ -37,6 +32,7 @@ from afford.errors import AffordError, LogError
 from afford.logs import TOPIC_EPISODE, TOPIC_EXPERIENCE, Log
 from afford.progress import progress_bar
 from afford.replay.inputs import RunInputs, default_out, open_run, parse_episodes
+from afford.replay.rrdpipe import RrdPipe
 from afford.replay.timeline import (
     Poses,
     Scenery,
@@ -209,100 +205,6 @@ def _sinks(file_sink: Any, url: str | None, host: str | None,
     return sinks, msgs
 
 
-class _RrdPump:
-    """Rerun's file sink writes into a pipe; a thread here copies the pipe to the ``.rrd``.
-
-    Rerun writes its file from a thread of its own, and a failed write there (a full disk, a
-    file-size limit such as ``ulimit -f``) ended in a log line, ``RuntimeError: Flush timed
-    out`` or ``File-writer thread shut down prematurely``, and could leave the process unable
-    to exit. Through the pipe, Rerun's writes never fail: the copy here does, with an
-    :class:`OSError` that :meth:`close` raises naming the output (``name``, the ``--out``
-    path, not the temporary one); after a failed write the pipe is still drained, so Rerun
-    never blocks. Without named pipes (Windows) Rerun writes the file itself."""
-
-    def __init__(self, path: Path, name: Path) -> None:
-        import rerun as rr
-
-        self.path, self.name = path, name
-        self.error: OSError | None = None
-        self.thread: threading.Thread | None = None
-        self._dir: tempfile.TemporaryDirectory[str] | None = None
-        if not hasattr(os, "mkfifo"):
-            self.sink = rr.FileSink(str(path))
-            return
-        self._dir = tempfile.TemporaryDirectory(prefix="afford-replay-")
-        self.fifo = Path(self._dir.name) / "rrd.pipe"
-        os.mkfifo(self.fifo, 0o600)
-        self.thread = threading.Thread(target=self._copy, name="afford-rrd-pipe", daemon=True)
-        self.thread.start()
-        self.sink = rr.FileSink(str(self.fifo))
-
-    def _fail(self, e: OSError) -> None:
-        if self.error is None:
-            self.error = OSError(e.errno, e.strerror, str(self.name))
-
-    def _copy(self) -> None:
-        try:
-            with open(self.fifo, "rb", buffering=0) as src:  # until Rerun opens it
-                try:
-                    dst: Any = open(self.path, "wb")  # noqa: SIM115 - closed below
-                except OSError as e:
-                    self._fail(e)
-                    dst = None
-                while chunk := src.read(1 << 16):
-                    if dst is None:
-                        continue  # keep draining: Rerun must never block on the pipe
-                    try:
-                        dst.write(chunk)
-                    except OSError as e:
-                        self._fail(e)
-                        dst.close() if not dst.closed else None
-                        dst = None
-                if dst is not None:
-                    try:
-                        dst.flush()
-                        os.fsync(dst.fileno())
-                        dst.close()
-                    except OSError as e:
-                        self._fail(e)
-        except OSError as e:
-            self._fail(e)
-
-    def check(self) -> None:
-        """Raise the copy's first write error, if any (the disk filled up: stop)."""
-        if self.error is not None:
-            raise self.error
-
-    def _unblock(self) -> None:
-        """Open the pipe's writing end once (non-blocking), so a reader still waiting for
-        Rerun to open it sees the end of the file."""
-        try:
-            os.close(os.open(self.fifo, os.O_WRONLY | os.O_NONBLOCK))
-        except OSError:
-            pass
-
-    def close(self, timeout: float = 60.0) -> None:
-        """Wait for the copy (Rerun has closed its end); raise its first write error."""
-        if self.thread is not None:
-            self.thread.join(timeout)
-            if self.thread.is_alive():
-                self._unblock()
-                self.thread.join(1.0)
-                raise OSError(errno.ETIMEDOUT, f"the recording was not finished within "
-                                               f"{timeout:.0f} s", str(self.name))
-        self.cleanup()
-        if self.error is not None:
-            raise self.error
-
-    def cleanup(self) -> None:
-        if self.thread is not None and self.thread.is_alive():
-            self._unblock()
-            self.thread.join(5.0)
-        if self._dir is not None:
-            self._dir.cleanup()
-            self._dir = None
-
-
 class _Replay:
     """One replay in progress: the stream, the clocks and what the run-wide parts need."""
 
@@ -467,7 +369,7 @@ def run_replay(run: Path | str, out: Path | None = None, spawn: bool = False,
             tmp = staging / out.name
             total = inp.reader.total if keep is None else None
             bar = prog.add_task("replay", total=total, stage="replaying the log")
-            pump = _RrdPump(tmp, out)
+            pump = RrdPipe(tmp, out)
             sinks, viewer_msgs = _sinks(pump.sink, url, host, port)
             rec = rr.RecordingStream("afford", recording_id=f"afford-replay-{inp.run_dir.name}")
             try:
