@@ -10,14 +10,16 @@ or state labels), a few small fields per experience for the series and the state
 need the whole run and are sent at the end. The rows are the ones the whole-log timeline has.
 
 The sinks are a temporary file next to the output (renamed to the output at the end, so a failed
-replay never leaves a half-written ``replay.rrd``) and, with ``--connect``, a running viewer. A
+replay never leaves a half-written ``replay.rrd``; written through a pipe, :mod:`.rrdpipe`, so a
+full disk is one line naming the output) and, with ``--connect``, a running viewer. A
 progress bar (rich, transient; off with ``progress=False``) counts the experiences replayed.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+import warnings
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +32,7 @@ from afford.errors import AffordError, LogError
 from afford.logs import TOPIC_EPISODE, TOPIC_EXPERIENCE, Log
 from afford.progress import progress_bar
 from afford.replay.inputs import RunInputs, default_out, open_run, parse_episodes
+from afford.replay.rrdpipe import RrdPipe
 from afford.replay.timeline import (
     Poses,
     Scenery,
@@ -185,11 +188,12 @@ def _progress(console: Console, enabled: bool) -> Progress:
     return progress_bar("replay", console, enabled, field="stage", percent=True)
 
 
-def _sinks(tmp: Path, url: str | None, host: str | None, port: int) -> tuple[list[Any], list[str]]:
-    """The file sink, plus the viewer's when one is listening; and the viewer report."""
+def _sinks(file_sink: Any, url: str | None, host: str | None,
+           port: int) -> tuple[list[Any], list[str]]:
+    """The file's sink, plus the viewer's when one is listening; and the viewer report."""
     import rerun as rr
 
-    sinks: list[Any] = [rr.FileSink(str(tmp))]
+    sinks: list[Any] = [file_sink]
     msgs: list[str] = []
     if url is not None and host is not None:
         if port_open(host, port, timeout=1.0):
@@ -205,8 +209,9 @@ class _Replay:
     """One replay in progress: the stream, the clocks and what the run-wide parts need."""
 
     def __init__(self, inp: RunInputs, rec: Any, keep: set[int] | None, prog: Progress,
-                 bar: Any) -> None:
+                 bar: Any, check: Callable[[], None] = lambda: None) -> None:
         self.inp, self.rec, self.keep, self.prog, self.bar = inp, rec, keep, prog, bar
+        self.check = check  # raises when writing the file failed (a full disk)
         self.offsets: dict[int, float] = {}
         self.acc = 0.0
         self.lite: list[_Lite] | None = None
@@ -251,6 +256,7 @@ class _Replay:
             self.prog.advance(self.bar, tl.experiences)
             if batch.experiences >= BATCH:
                 batch.send(self.rec)
+                self.check()
                 batch = _Batch()
         batch.send(self.rec)
         return self._finish()
@@ -363,20 +369,34 @@ def run_replay(run: Path | str, out: Path | None = None, spawn: bool = False,
             tmp = staging / out.name
             total = inp.reader.total if keep is None else None
             bar = prog.add_task("replay", total=total, stage="replaying the log")
-            sinks, viewer_msgs = _sinks(tmp, url, host, port)
+            pump = RrdPipe(tmp, out)
+            sinks, viewer_msgs = _sinks(pump.sink, url, host, port)
             rec = rr.RecordingStream("afford", recording_id=f"afford-replay-{inp.run_dir.name}")
             try:
                 rec.set_sinks(*sinks)
                 rec.send_recording_name(inp.run_dir.name)
-                replay = _Replay(inp, rec, keep, prog, bar)
-                tl = replay.run()
+                replay = _Replay(inp, rec, keep, prog, bar, pump.check)
+                with warnings.catch_warnings(record=True) as said:  # the reader's, shown below
+                    warnings.simplefilter("always")
+                    tl = replay.run()
                 if keep is not None and tl.experiences == 0:
                     raise AffordError(f"--episodes: no experiences in episodes {episodes!r} of "
                                       f"{inp.log.path}")
+                if tl.experiences == 0:  # no recording; what the reader said, in the one line
+                    prefix = f"{inp.log.path}: "
+                    why = "; ".join(str(w.message).removeprefix(prefix) for w in said)
+                    raise LogError(f"{prefix}no readable experiences to replay"
+                                   + (f" ({why})" if why else ""))
+                for w in said:
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+                pump.check()
                 rec.flush(timeout_sec=10.0)
                 rec.disconnect()
+                pump.close()
             except BaseException:
+                rec.disconnect()
                 del rec
+                pump.cleanup()
                 tmp.unlink(missing_ok=True)
                 raise
             del rec
