@@ -471,6 +471,62 @@ def config_show(
     typer.echo(config_path(name).read_text(encoding="utf-8"), nl=False)
 
 
+# ---------------------------------------------------------------------------------------------
+# Planning and explaining with the learned symbols (afford/planning/, docs/planning.md)
+# ---------------------------------------------------------------------------------------------
+PlanRunArg = Annotated[Path, typer.Argument(
+    metavar="RUN", help="a simulate folder with its conditions.yaml, or a train-policy folder")]
+GoalOpt = Annotated[str | None, typer.Option(
+    "--goal", metavar="FORMULA", help="goal over the vocabulary, e.g. 'pick.ind & color_red' "
+                                      "(& | ! and parentheses; default: reward, the log's "
+                                      "rewarding event)")]
+
+
+@app.command("export-pddl")
+@user_errors
+def export_pddl(
+    run: PlanRunArg,
+    out: Annotated[str | None, typer.Option(
+        metavar="DIR", help="output folder (default: RUN/pddl); it appears when finished")] = None,
+    goal: GoalOpt = None,
+    force: ForceOpt = False,
+) -> None:
+    """Write the learned symbols and observed transitions as a PDDL domain and problems."""
+    _warnings_to_console()
+    from afford.planning.export import run_export_pddl
+
+    run_export_pddl(run, out=_path("--out", out), goal=goal, force=force, console=_console())
+
+
+@app.command()
+@user_errors
+def plan(
+    run: PlanRunArg,
+    world: WorldOpt = None,
+    task: Annotated[Path | None, typer.Option(
+        "--task", metavar="PATH", help=f"task config: rewards and evaluation layouts "
+                                       f"(default: shipped {DEFAULT_TASK})")] = None,
+    goal: GoalOpt = None,
+    episodes: Annotated[int | None, typer.Option(
+        metavar="N", help="evaluation episodes, 1..10000 (default: the task's)")] = None,
+    out: RunOutOpt = None,
+    force: ForceOpt = False,
+) -> None:
+    """Solve a goal over the learned symbols with Fast Downward and act it out, replanning."""
+    _at_least("--episodes", episodes, 1, 10_000)
+    run_dir = _run_dir(out, force, "plan")
+    _warnings_to_console()
+    from afford.tasks import load_task
+    from afford.worlds import kind_of, load_world_config
+
+    world_cfg = load_world_config(_config(world, DEFAULT_WORLD))
+    task_cfg = load_task(_config(task, DEFAULT_TASK), kind_of(world_cfg))
+    from afford.planning.plan import run_plan
+
+    run_plan(run, world_cfg, task_cfg, run_dir, goal=goal, episodes=episodes, force=force,
+             console=_console())
+
+
 def run() -> None:  # pragma: no cover - the console script
     """The ``afford`` console script: the app, with a Ctrl-C that arrives before a command's own
     handler (while arguments are parsed) still a one-line exit 130."""

@@ -1,0 +1,269 @@
+"""``afford export-pddl``: a run's vocabulary and observed transitions as a PDDL domain.
+
+Written with the ``pddl`` package (its objects and formatter; ``pddl``'s parser reads every
+file back, tests/test_pddl.py), into ``DIR`` (default ``RUN/pddl``):
+
+- ``domain.pddl``: one predicate per symbol (:mod:`afford.planning.symbols`) plus ``reward``;
+  one operator per skill, its precondition the skill's ``.pre`` condition, its effect one
+  conditional effect per source state seen in the log where that precondition holds: ``when``
+  the state's full description, the changes to the most frequent destination seen from it
+  that changes something (the *most-likely-change determinization*: an outcome that changes
+  nothing is a failure the closed loop retries), and ``reward`` where that destination's mean
+  logged reward was positive;
+- ``domain.ppddl``: the same operators with every destination seen, ``(probabilistic p1 e1 …)``
+  with the observed frequencies (the ``probabilistic`` effect and its requirement are the only
+  text not made by the ``pddl`` package, which has no PPDDL; ``pddl`` cannot read this file);
+- ``problem-K.pddl``: one per distinct start state of the log's episodes (most frequent first),
+  the goal ``--goal`` (default ``reward``: the log's rewarding event);
+- ``symbols.json``: each symbol's PDDL name, kind and rule text, and per operator the states,
+  counts and probabilities behind its effects; ``config.yaml``: what was exported and how.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from afford.errors import AffordError
+from afford.planning.model import Observed, Rows, read_rows
+from afford.planning.symbols import (
+    REWARD,
+    RunFolder,
+    Vocabulary,
+    check_names,
+    goal_text,
+    load_run,
+    parse_goal,
+    pddl_name,
+)
+
+DOMAIN = "afford"
+DETERMINIZATION = "most-likely-change"
+CONFIG_HEADER = ("# afford export-pddl: what was exported and how.\n"
+                 "# determinization: most-likely-change = per skill and source state, the "
+                 "destination seen most\n# often among those that change some symbol (or the "
+                 "reward; ties: the first in atom order).\n# Not plain most-likely: goto from "
+                 "'visible, not pickable' leaves the state unchanged 77% of the\n# time in the "
+                 "foraging log, so most-likely makes goto a no-op and the goal unreachable;\n"
+                 "# an unchanged outcome is a failure that `afford plan` retries by replanning. "
+                 "The\n# probabilities of every outcome are in domain.ppddl and symbols.json.")
+
+
+def _pddl() -> Any:
+    try:
+        import pddl  # noqa: F401
+    except ImportError:
+        raise AffordError("export-pddl needs the 'pddl' package: pip install 'afford[planning]'"
+                          ) from None
+    import pddl.action
+    import pddl.core
+    import pddl.formatter
+    import pddl.logic.base
+    import pddl.logic.effects
+    import pddl.logic.predicates
+    import pddl.requirements
+
+    return pddl
+
+
+@dataclass
+class Export:
+    """The PDDL objects of one export (kept for ``afford plan``)."""
+
+    vocabulary: Vocabulary
+    observed: Observed
+    domain: Any  # pddl.core.Domain
+    ppddl: str
+    goal: Any  # the parsed goal (afford.planning.symbols.parse_goal)
+    goal_pddl: Any  # a pddl formula
+    effects: dict[tuple[str, str], tuple[str, float]]  # (skill, src) -> (dest atoms, p)
+
+
+def _probabilistic(branches: list[tuple[float, Any]]) -> Any:
+    """PPDDL's ``(probabilistic p1 e1 p2 e2 …)``: a ``pddl`` conjunction of the branch effects
+    (so that the package checks them) printed with their probabilities."""
+    And = _pddl().logic.base.And
+
+    class Probabilistic(And):  # type: ignore[misc, valid-type]
+        def __str__(self) -> str:
+            return "(probabilistic " + " ".join(f"{p:.6g} {e}" for p, e in branches) + ")"
+
+    return Probabilistic(*(e for _, e in branches))
+
+
+def _predicates(vocab: Vocabulary) -> dict[str, Any]:
+    P = _pddl().logic.predicates.Predicate
+    out = {s.name: P(s.pddl) for s in vocab.symbols}
+    out[REWARD] = P(REWARD)
+    return out
+
+
+def _state(atoms: str, vocab: Vocabulary, preds: dict[str, Any]) -> Any:
+    base = _pddl().logic.base
+    lits = [preds[s.name] if c == "1" else base.Not(preds[s.name])
+            for s, c in zip(vocab.symbols, atoms, strict=True)]
+    return base.And(*lits)
+
+
+def _changes(src: str, dest: str, vocab: Vocabulary, preds: dict[str, Any],
+             reward: bool) -> list[Any]:
+    base = _pddl().logic.base
+    lits = [preds[s.name] if d == "1" else base.Not(preds[s.name])
+            for s, a, d in zip(vocab.symbols, src, dest, strict=True) if a != d]
+    return lits + ([preds[REWARD]] if reward else [])
+
+
+def goal_formula(goal: Any, preds: dict[str, Any]) -> Any:
+    base = _pddl().logic.base
+    op = goal[0]
+    if op == "atom":
+        return preds[goal[1]]
+    if op == "not":
+        return base.Not(goal_formula(goal[1], preds))
+    parts = [goal_formula(g, preds) for g in goal[1:]]
+    return base.And(*parts) if op == "and" else base.Or(*parts)
+
+
+def _has_or(goal: Any) -> bool:
+    return goal[0] == "or" or (goal[0] != "atom" and any(_has_or(g) for g in goal[1:]))
+
+
+def build(vocab: Vocabulary, observed: Observed, goal_text_: str | None = None,
+          option: str = "--goal", exclude: frozenset[tuple[str, str]] = frozenset()) -> Export:
+    """The domain (most-likely-change determinization), its PPDDL text and the goal;
+    ``exclude`` drops the conditional effects of those (skill, source atoms)."""
+    pddl = _pddl()
+    base, eff, R = pddl.logic.base, pddl.logic.effects, pddl.requirements.Requirements
+    check_names(vocab.names + [REWARD])
+    preds = _predicates(vocab)
+    goal = parse_goal(goal_text_ or REWARD, vocab.names, option)
+    actions, p_actions = [], []
+    effects: dict[tuple[str, str], tuple[str, float]] = {}
+    for skill in observed.skills:
+        pre_name = f"{skill}.pre"
+        pre_i = vocab.index(pre_name)
+        whens, p_whens = [], []
+        for src in observed.sources(skill):
+            if src[pre_i] != "1":
+                continue  # the precondition is false there: the operator never applies
+            total = observed.count(skill, src)
+            outs = observed.outcomes(skill, src)
+            chosen = observed.most_likely_change(skill, src)
+            if chosen is not None and (skill, src) not in exclude:
+                dest, o = chosen
+                effects[(skill, src)] = (dest, o.count / total)
+                lits = _changes(src, dest, vocab, preds, o.mean_reward > 0)
+                whens.append(eff.When(_state(src, vocab, preds), base.And(*lits)))
+            branches = [(oo.count / total, base.And(*ch)) for d, oo in outs
+                        if (ch := _changes(src, d, vocab, preds, oo.mean_reward > 0))]
+            if branches:
+                p_whens.append(eff.When(_state(src, vocab, preds), _probabilistic(branches)))
+        name = pddl_name(skill)
+        actions.append(pddl.action.Action(name, [], precondition=preds[pre_name],
+                                          effect=base.And(*whens)))
+        p_actions.append(pddl.action.Action(name, [], precondition=preds[pre_name],
+                                            effect=base.And(*p_whens)))
+    reqs = [R.STRIPS, R.NEG_PRECONDITION, R.CONDITIONAL_EFFECTS]
+    goal_pddl = goal_formula(goal, preds)
+    if _has_or(goal):
+        reqs.append(R.DIS_PRECONDITION)
+    domain = pddl.core.Domain(DOMAIN, requirements=reqs, predicates=list(preds.values()),
+                              actions=actions)
+    p_domain = pddl.core.Domain(DOMAIN, requirements=reqs, predicates=list(preds.values()),
+                                actions=p_actions)
+    ppddl = pddl.formatter.domain_to_string(p_domain).replace(
+        "(:requirements ", "(:requirements :probabilistic-effects ", 1)
+    return Export(vocab, observed, domain, ppddl, goal, goal_pddl, effects)
+
+
+def problem(export: Export, atoms: str, name: str) -> Any:
+    """A problem from the start ``atoms`` to the export's goal."""
+    pddl = _pddl()
+    preds = _predicates(export.vocabulary)
+    init = [preds[s.name] for s, c in zip(export.vocabulary.symbols, atoms, strict=True)
+            if c == "1"]
+    return pddl.core.Problem(name, domain=export.domain, init=init, goal=export.goal_pddl)
+
+
+def domain_text(export: Export) -> str:
+    return _pddl().formatter.domain_to_string(export.domain) + "\n"
+
+
+def problem_text(export: Export, atoms: str, name: str) -> str:
+    return _pddl().formatter.problem_to_string(problem(export, atoms, name)) + "\n"
+
+
+def symbols_data(export: Export, run: RunFolder | None = None) -> dict[str, Any]:
+    vocab, obs = export.vocabulary, export.observed
+    ops = []
+    for skill in obs.skills:
+        rows = []
+        for src in obs.sources(skill):
+            total = obs.count(skill, src)
+            rows.append({"src": src, "true": vocab.true_names(src), "count": total,
+                         "applies": src[vocab.index(f"{skill}.pre")] == "1",
+                         "outcomes": [{"dest": d, "count": o.count,
+                                       "prob": round(o.count / total, 6),
+                                       "mean_reward": round(o.mean_reward, 6)}
+                                      for d, o in obs.outcomes(skill, src)]})
+        ops.append({"skill": skill, "operator": pddl_name(skill),
+                    "precondition": pddl_name(f"{skill}.pre"), "sources": rows})
+    return {
+        "format": "afford.pddl-symbols", "version": 1,
+        "atoms": "one character per symbol in this order, 1 true, 0 false",
+        "symbols": [{"name": s.name, "pddl": s.pddl, "kind": s.kind, "source": s.source,
+                     "rule": s.text} for s in vocab.symbols]
+        + [{"name": REWARD, "pddl": REWARD, "kind": "event", "source": "log rewards",
+            "rule": ["added where the logged mean reward of an outcome was > 0"]}],
+        "operators": ops,
+        "starts": [{"atoms": a, "true": vocab.true_names(a), "episodes": n}
+                   for a, n in _starts(obs)],
+        "experiences": obs.n,
+    }
+
+
+def _starts(obs: Observed) -> list[tuple[str, int]]:
+    return sorted(obs.starts.items(), key=lambda kv: (-kv[1], kv[0]))
+
+
+def load_export(run_path: Path | str, goal: str | None = None
+                ) -> tuple[RunFolder, Rows, Export]:
+    """Read a RUN and build its export (no file written)."""
+    _pddl()
+    run = load_run(run_path)
+    rows = read_rows(run.log, run.vocabulary)
+    observed = Observed.of(rows, run.vocabulary)
+    return run, rows, build(run.vocabulary, observed, goal)
+
+
+def run_export_pddl(run_path: Path | str, out: Path | None = None, goal: str | None = None,
+                    force: bool = False, console: Any = None) -> Path:
+    """Write ``domain.pddl``, ``domain.ppddl``, ``problem-K.pddl``, ``symbols.json`` and
+    ``config.yaml`` into ``out`` (default ``RUN/pddl``), all at once when done."""
+    from afford.io import write_json, write_text, write_yaml
+    from afford.runs import check_new_run_dir, staged_run_dir
+
+    out = Path(out) if out is not None else Path(run_path) / "pddl"
+    check_new_run_dir(out, force)
+    run, rows, export = load_export(run_path, goal)
+    starts = _starts(export.observed)
+    with staged_run_dir(out, force=force) as tmp:
+        write_text(tmp / "domain.pddl", domain_text(export))
+        write_text(tmp / "domain.ppddl", export.ppddl + "\n")
+        for k, (atoms, _) in enumerate(starts, 1):
+            write_text(tmp / f"problem-{k}.pddl", problem_text(export, atoms, f"start-{k}"))
+        write_json(tmp / "symbols.json", symbols_data(export, run))
+        write_yaml(tmp / "config.yaml", {
+            "run": str(run.path), "run_kind": run.kind, "log": str(run.log),
+            "experiences": rows.n, "goal": goal_text(export.goal),
+            "determinization": DETERMINIZATION,
+            "symbols": len(export.vocabulary.symbols), "problems": len(starts)},
+            header=CONFIG_HEADER)
+    if console is not None:
+        console.print(f"wrote {out}/domain.pddl, domain.ppddl, {len(starts)} problem(s), "
+                      f"symbols.json: {len(export.vocabulary.symbols)} symbols, "
+                      f"{len(export.observed.skills)} operators, "
+                      f"{len(export.effects)} source states, goal {goal_text(export.goal)}",
+                      highlight=False)
+    return out
