@@ -480,6 +480,10 @@ GoalOpt = Annotated[str | None, typer.Option(
     "--goal", metavar="FORMULA", help="goal over the vocabulary, e.g. 'pick.ind & color_red' "
                                       "(& | ! and parentheses; default: reward, the log's "
                                       "rewarding event)")]
+DeterminizationOpt = Annotated[str, typer.Option(
+    "--determinization", metavar="most-likely-change|all-outcomes",
+    help="most-likely-change: one operator per skill, its most frequent change per state; "
+         "all-outcomes: an operator per change seen (docs/planning.md)")]
 
 
 @app.command("export-pddl")
@@ -489,13 +493,16 @@ def export_pddl(
     out: Annotated[str | None, typer.Option(
         metavar="DIR", help="output folder (default: RUN/pddl); it appears when finished")] = None,
     goal: GoalOpt = None,
+    determinization: DeterminizationOpt = "most-likely-change",
     force: ForceOpt = False,
 ) -> None:
     """Write the learned symbols and observed transitions as a PDDL domain and problems."""
+    _choice("--determinization", determinization, ("most-likely-change", "all-outcomes"))
     _warnings_to_console()
     from afford.planning.export import run_export_pddl
 
-    run_export_pddl(run, out=_path("--out", out), goal=goal, force=force, console=_console())
+    run_export_pddl(run, out=_path("--out", out), goal=goal, force=force, console=_console(),
+                    determinization=determinization)
 
 
 @app.command()
@@ -509,10 +516,12 @@ def plan(
     goal: GoalOpt = None,
     episodes: Annotated[int | None, typer.Option(
         metavar="N", help="evaluation episodes, 1..10000 (default: the task's)")] = None,
+    determinization: DeterminizationOpt = "all-outcomes",
     out: RunOutOpt = None,
     force: ForceOpt = False,
 ) -> None:
     """Solve a goal over the learned symbols with Fast Downward and act it out, replanning."""
+    _choice("--determinization", determinization, ("most-likely-change", "all-outcomes"))
     _at_least("--episodes", episodes, 1, 10_000)
     run_dir = _run_dir(out, force, "plan")
     _warnings_to_console()
@@ -524,7 +533,7 @@ def plan(
     from afford.planning.plan import run_plan
 
     run_plan(run, world_cfg, task_cfg, run_dir, goal=goal, episodes=episodes, force=force,
-             console=_console())
+             console=_console(), determinization=determinization)
 
 
 def run() -> None:  # pragma: no cover - the console script

@@ -40,6 +40,7 @@ from afford.planning.symbols import (
 
 DOMAIN = "afford"
 DETERMINIZATION = "most-likely-change"
+DETERMINIZATIONS = ("most-likely-change", "all-outcomes")
 CONFIG_HEADER = ("# afford export-pddl: what was exported and how.\n"
                  "# determinization: most-likely-change = per skill and source state, the "
                  "destination seen most\n# often among those that change some symbol (or the "
@@ -77,7 +78,9 @@ class Export:
     ppddl: str
     goal: Any  # the parsed goal (afford.planning.symbols.parse_goal)
     goal_pddl: Any  # a pddl formula
-    effects: dict[tuple[str, str], tuple[str, float]]  # (skill, src) -> (dest atoms, p)
+    effects: dict[tuple[str, str], tuple[str, float]]  # (operator, src) -> (dest atoms, p)
+    op_skill: dict[str, str]  # operator -> the skill it runs
+    determinization: str
 
 
 def _probabilistic(branches: list[tuple[float, Any]]) -> Any:
@@ -130,9 +133,15 @@ def _has_or(goal: Any) -> bool:
 
 
 def build(vocab: Vocabulary, observed: Observed, goal_text_: str | None = None,
-          option: str = "--goal", exclude: frozenset[tuple[str, str]] = frozenset()) -> Export:
-    """The domain (most-likely-change determinization), its PPDDL text and the goal;
-    ``exclude`` drops the conditional effects of those (skill, source atoms)."""
+          option: str = "--goal", exclude: frozenset[tuple[str, str]] = frozenset(),
+          determinization: str = DETERMINIZATION) -> Export:
+    """The domain, its PPDDL text and the goal; ``exclude`` drops the conditional effects of
+    those (operator, source atoms). ``determinization``: ``most-likely-change`` (one operator
+    per skill) or ``all-outcomes`` (operator ``SKILL-oK`` has the K-th most frequent change
+    seen from each source state: every change seen is a plan step, for ``afford plan``)."""
+    if determinization not in DETERMINIZATIONS:
+        raise AffordError(f"--determinization: expected one of {list(DETERMINIZATIONS)}, got "
+                          f"{determinization!r}")
     pddl = _pddl()
     base, eff, R = pddl.logic.base, pddl.logic.effects, pddl.requirements.Requirements
     check_names(vocab.names + [REWARD])
@@ -140,28 +149,43 @@ def build(vocab: Vocabulary, observed: Observed, goal_text_: str | None = None,
     goal = parse_goal(goal_text_ or REWARD, vocab.names, option)
     actions, p_actions = [], []
     effects: dict[tuple[str, str], tuple[str, float]] = {}
+    op_skill: dict[str, str] = {}
     for skill in observed.skills:
         pre_name = f"{skill}.pre"
         pre_i = vocab.index(pre_name)
-        whens, p_whens = [], []
+        whens: dict[int, list[Any]] = {}
+        p_whens = []
         for src in observed.sources(skill):
             if src[pre_i] != "1":
                 continue  # the precondition is false there: the operator never applies
             total = observed.count(skill, src)
             outs = observed.outcomes(skill, src)
-            chosen = observed.most_likely_change(skill, src)
-            if chosen is not None and (skill, src) not in exclude:
-                dest, o = chosen
-                effects[(skill, src)] = (dest, o.count / total)
+            changes = [(d, o) for d, o in outs if d != src or o.mean_reward > 0]
+            if determinization == DETERMINIZATION:
+                changes = changes[:1]
+            for k, (dest, o) in enumerate(changes):
+                op = pddl_name(skill) if determinization == DETERMINIZATION else \
+                    f"{pddl_name(skill)}-o{k + 1}"
+                if (op, src) in exclude:
+                    continue
+                effects[(op, src)] = (dest, o.count / total)
                 lits = _changes(src, dest, vocab, preds, o.mean_reward > 0)
-                whens.append(eff.When(_state(src, vocab, preds), base.And(*lits)))
+                whens.setdefault(k, []).append(eff.When(_state(src, vocab, preds),
+                                                        base.And(*lits)))
             branches = [(oo.count / total, base.And(*ch)) for d, oo in outs
                         if (ch := _changes(src, d, vocab, preds, oo.mean_reward > 0))]
             if branches:
                 p_whens.append(eff.When(_state(src, vocab, preds), _probabilistic(branches)))
         name = pddl_name(skill)
-        actions.append(pddl.action.Action(name, [], precondition=preds[pre_name],
-                                          effect=base.And(*whens)))
+        if determinization == DETERMINIZATION:
+            op_skill[name] = skill
+            actions.append(pddl.action.Action(name, [], precondition=preds[pre_name],
+                                              effect=base.And(*whens.get(0, []))))
+        for k in sorted(whens) if determinization != DETERMINIZATION else ():
+            op_skill[f"{name}-o{k + 1}"] = skill
+            actions.append(pddl.action.Action(f"{name}-o{k + 1}", [],
+                                              precondition=preds[pre_name],
+                                              effect=base.And(*whens[k])))
         p_actions.append(pddl.action.Action(name, [], precondition=preds[pre_name],
                                             effect=base.And(*p_whens)))
     reqs = [R.STRIPS, R.NEG_PRECONDITION, R.CONDITIONAL_EFFECTS]
@@ -174,7 +198,8 @@ def build(vocab: Vocabulary, observed: Observed, goal_text_: str | None = None,
                                 actions=p_actions)
     ppddl = pddl.formatter.domain_to_string(p_domain).replace(
         "(:requirements ", "(:requirements :probabilistic-effects ", 1)
-    return Export(vocab, observed, domain, ppddl, goal, goal_pddl, effects)
+    return Export(vocab, observed, domain, ppddl, goal, goal_pddl, effects, op_skill,
+                  determinization)
 
 
 def problem(export: Export, atoms: str, name: str) -> Any:
@@ -227,18 +252,19 @@ def _starts(obs: Observed) -> list[tuple[str, int]]:
     return sorted(obs.starts.items(), key=lambda kv: (-kv[1], kv[0]))
 
 
-def load_export(run_path: Path | str, goal: str | None = None
-                ) -> tuple[RunFolder, Rows, Export]:
+def load_export(run_path: Path | str, goal: str | None = None,
+                determinization: str = DETERMINIZATION) -> tuple[RunFolder, Rows, Export]:
     """Read a RUN and build its export (no file written)."""
     _pddl()
     run = load_run(run_path)
     rows = read_rows(run.log, run.vocabulary)
     observed = Observed.of(rows, run.vocabulary)
-    return run, rows, build(run.vocabulary, observed, goal)
+    return run, rows, build(run.vocabulary, observed, goal, determinization=determinization)
 
 
 def run_export_pddl(run_path: Path | str, out: Path | None = None, goal: str | None = None,
-                    force: bool = False, console: Any = None) -> Path:
+                    force: bool = False, console: Any = None,
+                    determinization: str = DETERMINIZATION) -> Path:
     """Write ``domain.pddl``, ``domain.ppddl``, ``problem-K.pddl``, ``symbols.json`` and
     ``config.yaml`` into ``out`` (default ``RUN/pddl``), all at once when done."""
     from afford.io import write_json, write_text, write_yaml
@@ -246,7 +272,7 @@ def run_export_pddl(run_path: Path | str, out: Path | None = None, goal: str | N
 
     out = Path(out) if out is not None else Path(run_path) / "pddl"
     check_new_run_dir(out, force)
-    run, rows, export = load_export(run_path, goal)
+    run, rows, export = load_export(run_path, goal, determinization)
     starts = _starts(export.observed)
     with staged_run_dir(out, force=force) as tmp:
         write_text(tmp / "domain.pddl", domain_text(export))
@@ -257,7 +283,7 @@ def run_export_pddl(run_path: Path | str, out: Path | None = None, goal: str | N
         write_yaml(tmp / "config.yaml", {
             "run": str(run.path), "run_kind": run.kind, "log": str(run.log),
             "experiences": rows.n, "goal": goal_text(export.goal),
-            "determinization": DETERMINIZATION,
+            "determinization": determinization,
             "symbols": len(export.vocabulary.symbols), "problems": len(starts)},
             header=CONFIG_HEADER)
     if console is not None:

@@ -30,7 +30,7 @@ from typing import Any
 
 from afford.errors import AffordError
 from afford.planning.export import Export, load_export
-from afford.planning.symbols import REWARD, goal_holds, goal_text, pddl_name
+from afford.planning.symbols import REWARD, goal_holds, goal_text
 
 PLANNER = "fast-downward"
 #: A skill whose outcome left the state unchanged this many times from the same atoms in one
@@ -81,7 +81,8 @@ class Planner:
 
             ex = self.export
             if exclude:
-                ex = build(ex.vocabulary, ex.observed, goal_text(ex.goal), exclude=exclude)
+                ex = build(ex.vocabulary, ex.observed, goal_text(ex.goal), exclude=exclude,
+                           determinization=ex.determinization)
             start = "0" * len(ex.vocabulary.symbols)
             prob = self._reader().parse_problem_string(
                 self._domain_text(ex), self._problem_text(ex, start, "start"))
@@ -95,8 +96,8 @@ class Planner:
 
     def plan(self, atoms: str, rewarded: bool,
              exclude: frozenset[tuple[str, str]] = frozenset()) -> list[str] | None:
-        """Skill names from ``atoms`` to the goal, or None when there is none; ``exclude``:
-        (skill, atoms) pairs the planner may not count on (they failed in this episode)."""
+        """Operator names from ``atoms`` to the goal, or None when there is none; ``exclude``:
+        (operator, atoms) pairs the planner may not count on (they failed in this episode)."""
         key = (atoms, rewarded, exclude)
         if key in self.cache:
             hit = self.cache[key]
@@ -112,14 +113,13 @@ class Planner:
         res = self.engine.solve(p)
         self.seconds.append(time.perf_counter() - t0)
         self.calls += 1
-        names = {pddl_name(s): s for s in self.export.observed.skills}
         status = res.status.name
         if res.plan is None and status not in ("UNSOLVABLE_PROVEN", "UNSOLVABLE_INCOMPLETELY"):
             log = " ".join(m.message for m in res.log_messages or [])[-300:]
             raise AffordError(f"{PLANNER}: {status.lower()} from {atoms}: {' '.join(log.split())}")
         plan = None
         if res.plan is not None:
-            plan = [names[a.action.name] for a in res.plan.actions]
+            plan = [a.action.name for a in res.plan.actions]
         self.cache[key] = plan
         return list(plan) if plan is not None else None
 
@@ -138,8 +138,8 @@ class EpisodeReport:
     actions: list[str] = field(default_factory=list)
 
 
-def _predicted(export: Export, skill: str, atoms: str) -> str:
-    hit = export.effects.get((skill, atoms))
+def _predicted(export: Export, op: str, atoms: str) -> str:
+    hit = export.effects.get((op, atoms))
     return hit[0] if hit is not None else atoms
 
 
@@ -180,8 +180,9 @@ def run_episode_planned(world: Any, task: Any, export: Export, planner: Planner,
             if not plan:  # the goal holds in the planner's model but not here (cannot be)
                 rep.reason = f"empty plan from {atoms}"
                 break
-        skill = plan.pop(0)
-        expected = _predicted(export, skill, atoms)
+        op = plan.pop(0)
+        skill = export.op_skill[op]
+        expected = _predicted(export, op, atoms)
         step = ep.step(skill)
         dest = vocab.atoms([step.experience.dest])[0]
         step = Step(replace(step.experience, src_state=atoms, dest_state=dest), step.result)
@@ -189,9 +190,9 @@ def run_episode_planned(world: Any, task: Any, export: Export, planner: Planner,
         if step.experience.reward > 0:
             rewarded = True
         if dest == atoms and dest != expected:
-            unchanged[(skill, atoms)] = unchanged.get((skill, atoms), 0) + 1
-            if unchanged[(skill, atoms)] >= retries:
-                exclude = exclude | {(skill, atoms)}
+            unchanged[(op, atoms)] = unchanged.get((op, atoms), 0) + 1
+            if unchanged[(op, atoms)] >= retries:
+                exclude = exclude | {(op, atoms)}
         elif dest != atoms and exclude:  # a new situation: count on every effect again
             unchanged, exclude = {}, frozenset()
         for s in sinks:
@@ -227,7 +228,8 @@ class PlanResult:
 
 def run_plan(run_path: Path | str, world_cfg: Any, task: Any, run_dir: Path,
              goal: str | None = None, episodes: int | None = None, seed: int = 0,
-             force: bool = False, console: Any = None) -> PlanResult:
+             force: bool = False, console: Any = None,
+             determinization: str = "all-outcomes") -> PlanResult:
     """Plan and act on the task's evaluation layouts; write the run folder (module docstring)."""
     from afford.config import dump_config
     from afford.episode import LogSink
@@ -243,7 +245,7 @@ def run_plan(run_path: Path | str, world_cfg: Any, task: Any, run_dir: Path,
     kind = kind_of(world_cfg)
     check_task(task, kind)
     check_new_run_dir(Path(run_dir), force)
-    run, rows, export = load_export(run_path, goal)
+    run, rows, export = load_export(run_path, goal, determinization)
     if run.vocabulary.conditions.world != kind.name:
         raise AffordError(f"{run_path}: conditions of world {run.vocabulary.conditions.world!r}, "
                           f"but --world is of kind {kind.name!r}")
@@ -251,7 +253,7 @@ def run_plan(run_path: Path | str, world_cfg: Any, task: Any, run_dir: Path,
     resolved = {"world": dump_config(world_cfg), "task": dump_config(task),
                 "plan": {"run": str(run.path), "run_kind": run.kind, "log_experiences": rows.n,
                          "goal": goal_text(export.goal), "planner": PLANNER,
-                         "determinization": "most-likely-change", "episodes": n_eps,
+                         "determinization": determinization, "episodes": n_eps,
                          "layouts": f"evaluation.seed {task.evaluation.seed} + episode"}}
     planner = Planner(export)
     world = kind.make(world_cfg)
