@@ -536,6 +536,24 @@ def plan(
              console=_console(), determinization=determinization)
 
 
+@app.command()
+@user_errors
+def explain(
+    run: PlanRunArg,
+    json_: Annotated[bool, typer.Option("--json", help="JSON for tools instead of text")] = False,
+    examples: Annotated[int, typer.Option(
+        metavar="K", help="log positions shown per rule, side and kind, 0..1000")] = 3,
+    state: Annotated[str | None, typer.Option(
+        metavar="LABEL", help="also explain one internal state, e.g. 11110011 or "
+                              "11110011:1: which conditions hold there and which rule fired")] = None,
+) -> None:
+    """Trace every rule of every condition and every split to the experiences behind it."""
+    _at_least("--examples", examples, 0, 1000)
+    from afford.planning.explain import run_explain
+
+    typer.echo(run_explain(run, as_json=json_, examples=examples, state=state))
+
+
 def run() -> None:  # pragma: no cover - the console script
     """The ``afford`` console script: the app, with a Ctrl-C that arrives before a command's own
     handler (while arguments are parsed) still a one-line exit 130."""

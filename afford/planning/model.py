@@ -30,6 +30,7 @@ class Rows:
     reward: np.ndarray  # float
     X_src: np.ndarray  # feature rows of the source snapshots
     X_dest: np.ndarray
+    target: list[Any]  # the source snapshot's target object id (None: none or not declared)
 
     @property
     def n(self) -> int:
@@ -48,6 +49,7 @@ def read_rows(log: Path, vocabulary: Vocabulary) -> Rows:
     rew: list[float] = []
     src: list[Any] = []
     dest: list[Any] = []
+    target: list[Any] = []
     with open_log(log, topics=(TOPIC_EXPERIENCE,)) as reader:
         if reader.world != vocabulary.conditions.world:
             raise AffordError(f"{log}: a log of world {reader.world!r}, but its conditions "
@@ -60,13 +62,14 @@ def read_rows(log: Path, vocabulary: Vocabulary) -> Rows:
             rew.append(e.reward)
             src.append(e.src)
             dest.append(e.dest)
+            target.append(getattr(e.src, "target", None))
     if not ep:
         raise AffordError(f"{log}: no experiences")
     dim = vocabulary.conditions.language.space.dim
     return Rows(np.array(ep, dtype=np.int64), np.array(st, dtype=np.int64),
                 np.array(act, dtype=object), np.array(out, dtype=object),
                 np.array(rew, dtype=np.float64),
-                featurize(src).reshape(-1, dim), featurize(dest).reshape(-1, dim))
+                featurize(src).reshape(-1, dim), featurize(dest).reshape(-1, dim), target)
 
 
 @dataclass
