@@ -4,7 +4,8 @@ Written with the ``pddl`` package (its objects and formatter; ``pddl``'s parser 
 file back, tests/test_pddl.py), into ``DIR`` (default ``RUN/pddl``):
 
 - ``domain.pddl``: one predicate per symbol (:mod:`afford.planning.symbols`) plus ``reward``;
-  one operator per skill, its precondition the skill's ``.pre`` condition, its effect one
+  one operator per skill, its precondition the skill's ``.pre`` condition (success, or
+  undetermined where its rules can say so: the skill may run there), its effect one
   conditional effect per source state seen in the log where that precondition holds: ``when``
   the state's full description, the changes to the most frequent destination seen from it
   that changes something (the *most-likely-change determinization*: an outcome that changes
@@ -150,13 +151,20 @@ def build(vocab: Vocabulary, observed: Observed, goal_text_: str | None = None,
     actions, p_actions = [], []
     effects: dict[tuple[str, str], tuple[str, float]] = {}
     op_skill: dict[str, str] = {}
+    disjunctive = False
     for skill in observed.skills:
         pre_name = f"{skill}.pre"
         pre_i = vocab.index(pre_name)
+        # the skill may run where its predictor says success, or cannot say (undetermined)
+        pre_u = f"{pre_name}.undetermined"
+        pre_iu = vocab.index(pre_u) if pre_u in vocab.names else None
+        pre = preds[pre_name] if pre_iu is None else base.Or(preds[pre_name], preds[pre_u])
+        if pre_iu is not None:
+            disjunctive = True
         whens: dict[int, list[Any]] = {}
         p_whens = []
         for src in observed.sources(skill):
-            if src[pre_i] != "1":
+            if src[pre_i] != "1" and (pre_iu is None or src[pre_iu] != "1"):
                 continue  # the precondition is false there: the operator never applies
             total = observed.count(skill, src)
             outs = observed.outcomes(skill, src)
@@ -179,18 +187,20 @@ def build(vocab: Vocabulary, observed: Observed, goal_text_: str | None = None,
         name = pddl_name(skill)
         if determinization == DETERMINIZATION:
             op_skill[name] = skill
-            actions.append(pddl.action.Action(name, [], precondition=preds[pre_name],
+            actions.append(pddl.action.Action(name, [], precondition=pre,
                                               effect=base.And(*whens.get(0, []))))
         for k in sorted(whens) if determinization != DETERMINIZATION else ():
             op_skill[f"{name}-o{k + 1}"] = skill
             actions.append(pddl.action.Action(f"{name}-o{k + 1}", [],
-                                              precondition=preds[pre_name],
+                                              precondition=pre,
                                               effect=base.And(*whens[k])))
-        p_actions.append(pddl.action.Action(name, [], precondition=preds[pre_name],
+        p_actions.append(pddl.action.Action(name, [], precondition=pre,
                                             effect=base.And(*p_whens)))
     reqs = [R.STRIPS, R.NEG_PRECONDITION, R.CONDITIONAL_EFFECTS]
     goal_pddl = goal_formula(goal, preds)
     if _has_or(goal):
+        disjunctive = True
+    if disjunctive:
         reqs.append(R.DIS_PRECONDITION)
     domain = pddl.core.Domain(DOMAIN, requirements=reqs, predicates=list(preds.values()),
                               actions=actions)
@@ -227,7 +237,9 @@ def symbols_data(export: Export, run: RunFolder | None = None) -> dict[str, Any]
         for src in obs.sources(skill):
             total = obs.count(skill, src)
             rows.append({"src": src, "true": vocab.true_names(src), "count": total,
-                         "applies": src[vocab.index(f"{skill}.pre")] == "1",
+                         "applies": src[vocab.index(f"{skill}.pre")] == "1" or (
+                             f"{skill}.pre.undetermined" in vocab.names
+                             and src[vocab.index(f"{skill}.pre.undetermined")] == "1"),
                          "outcomes": [{"dest": d, "count": o.count,
                                        "prob": round(o.count / total, 6),
                                        "mean_reward": round(o.mean_reward, 6)}

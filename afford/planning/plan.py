@@ -10,14 +10,15 @@ evaluation layouts (``evaluation.seed`` + i, as train-policy's evaluations) runs
 2. plan from them when there is no plan, or when the last outcome differed from the one the
    domain predicted (a *replan*); the same (atoms, reward, excluded effects) always gives the
    same plan, so a plan is asked of the planner once per distinct start and reused
-   (``planner_calls``); a skill that left the state unchanged :data:`RETRIES` times from the
-   same atoms is not counted on from there until the atoms change;
+   (``planner_calls``); an operator whose outcome was not the predicted one :data:`RETRIES`
+   times from the same atoms is not counted on from there for the rest of the episode;
 3. run the plan's next skill in the world (the engine's episode step), log the experience with
    its atoms as ``src_state`` / ``dest_state``.
 
 An episode also ends when the planner finds no plan (the reason is recorded), or as the task
 ends it. Writes ``experiences.mcap``, ``episodes.csv`` (one row per episode),
-``learning_curve.csv`` (one row, at zero task experiences, train-policy's columns) and
+``learning_curve.csv`` (one row, at zero task experiences, train-policy's columns; its
+``states_visited`` is the number of distinct source states in RUN's log) and
 ``config.yaml`` into the run folder, which appears when finished.
 """
 
@@ -33,10 +34,11 @@ from afford.planning.export import Export, load_export
 from afford.planning.symbols import REWARD, goal_holds, goal_text
 
 PLANNER = "fast-downward"
-#: A skill whose outcome left the state unchanged this many times from the same atoms in one
-#: episode is not counted on from there until the atoms change (the planner gets the domain
-#: without that effect): an aliased state (e.g. "visible, not pickable" for a large
-#: object) otherwise repeats the same failing skill until max_actions.
+#: An operator whose outcome was not the predicted one this many times from the same atoms in
+#: one episode is not counted on from there for the rest of the episode (the planner gets the
+#: domain without that effect): an aliased state (e.g. "visible, not pickable" for a large
+#: object) otherwise repeats the same failing skill until max_actions, and all-outcomes plans
+#: that count on a rare outcome (find showing a red object) repeat it.
 RETRIES = 2
 
 
@@ -154,7 +156,7 @@ def run_episode_planned(world: Any, task: Any, export: Export, planner: Planner,
     for s in sinks:
         s.episode_start(index, world, task.evaluation.seed)
     rewarded, plan, expected = False, None, None
-    unchanged: dict[tuple[str, str], int] = {}  # (skill, atoms) -> outcomes that changed nothing
+    missed: dict[tuple[str, str], int] = {}  # (operator, atoms) -> outcomes not as predicted
     exclude: frozenset[tuple[str, str]] = frozenset()
     rep = EpisodeReport(index, 0, 0.0, 0.0, False, False)
 
@@ -189,12 +191,10 @@ def run_episode_planned(world: Any, task: Any, export: Export, planner: Planner,
         rep.actions.append(skill)
         if step.experience.reward > 0:
             rewarded = True
-        if dest == atoms and dest != expected:
-            unchanged[(op, atoms)] = unchanged.get((op, atoms), 0) + 1
-            if unchanged[(op, atoms)] >= retries:
+        if dest != expected:
+            missed[(op, atoms)] = missed.get((op, atoms), 0) + 1
+            if missed[(op, atoms)] >= retries:
                 exclude = exclude | {(op, atoms)}
-        elif dest != atoms and exclude:  # a new situation: count on every effect again
-            unchanged, exclude = {}, frozenset()
         for s in sinks:
             s.step(step)
         atoms = dest
@@ -280,10 +280,11 @@ def run_plan(run_path: Path | str, world_cfg: Any, task: Any, run_dir: Path,
                        for r in reports))
             mean, lo, hi = mean_ci([r.discounted for r in reports])
             ok = sum(r.success for r in reports) / len(reports)
+            n_states = len({src for _, src in export.observed.table})
             write_csv(tmp / "learning_curve.csv",
                       ["experiences", "states_visited", "eval_return", "eval_ci_low",
                        "eval_ci_high", "splits", "primitive_steps", "eval_success"],
-                      [[0, len(export.effects), f"{mean:.6f}", f"{lo:.6f}", f"{hi:.6f}",
+                      [[0, n_states, f"{mean:.6f}", f"{lo:.6f}", f"{hi:.6f}",
                         len(run.vocabulary.splits), 0, f"{ok:.6f}"]])
     finally:
         planner.close()
