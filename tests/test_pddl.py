@@ -193,3 +193,35 @@ def test_cli_export_pddl(explore_run: Path, tmp_path: Path) -> None:
                        capture_output=True, text=True, env=cli_env(), timeout=120)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--goal" in r.stderr
     assert not (tmp_path / "bad").exists()
+
+
+def test_an_undetermined_precondition_is_a_predicate_and_lets_the_skill_run(
+        explore_run: Path, tmp_path: Path) -> None:
+    """goto.pre with an undetermined band: its own predicate, and goto may run there."""
+    import shutil
+
+    run = tmp_path / "band"
+    shutil.copytree(explore_run, run)
+    conds = dict(TABLE1)
+    conds["goto.pre"] = {"rules": [
+        {"tests": [_T, {"feature": "distance", "op": ">", "value": 300.0}],
+         "label": "undetermined"},
+        {"tests": [_T], "label": "success"}], "default": "failure"}
+    write_conditions(run, conds)
+    out = run_export_pddl(run, tmp_path / "out")
+    _, _, export = load_export(run)
+    domain = DomainParser()((out / "domain.pddl").read_text(encoding="utf-8"))
+    assert domain == export.domain
+    assert "goto-pre-undetermined" in [p.name for p in domain.predicates]
+    goto = next(a for a in domain.actions if a.name == "goto")
+    assert str(goto.precondition) == "(or (goto-pre) (goto-pre-undetermined))"
+    i = export.vocabulary.index("goto.pre.undetermined")
+    band = [s for s in export.observed.sources("goto") if s[i] == "1"]
+    assert band, "the log has gotos in the band"
+    data = json.loads((out / "symbols.json").read_text(encoding="utf-8"))
+    ops = {o["skill"]: o for o in data["operators"]}
+    assert all(r["applies"] for r in ops["goto"]["sources"] if r["src"] in band)
+    # every band state with a change seen has its conditional effect (none is dropped as
+    # "precondition false")
+    changed = [s for s in band if export.observed.most_likely_change("goto", s) is not None]
+    assert changed and all(("goto", s) in export.effects for s in changed)
