@@ -305,3 +305,34 @@ def run_export_pddl(run_path: Path | str, out: Path | None = None, goal: str | N
                       f"{len(export.effects)} source states, goal {goal_text(export.goal)}",
                       highlight=False)
     return out
+
+
+def grounded(export: Export, exclude: frozenset[tuple[str, str]] = frozenset()
+             ) -> tuple[Any, dict[str, tuple[str, str]]]:
+    """The export's effects as plain STRIPS operators (with negative preconditions), one per
+    (operator, source state): precondition the source state's full description, effect its
+    changes. The same transitions as the conditional effects, for ``afford plan``: Fast
+    Downward's translator multiplies out many conditional effects on one operator (measured:
+    more than 7 minutes on Minigrid's all-outcomes domain, 14 symbols and 98 source states,
+    without an answer), and grounded operators it reads at once. Returns the domain and
+    ``grounded operator -> (export operator, source atoms)``."""
+    pddl = _pddl()
+    base, R = pddl.logic.base, pddl.requirements.Requirements
+    vocab = export.vocabulary
+    preds = _predicates(vocab)
+    actions, back = [], {}
+    for k, ((op, src), (dest, _)) in enumerate(sorted(export.effects.items())):
+        if (op, src) in exclude:
+            continue
+        reward = any(o.mean_reward > 0 for d, o in
+                     export.observed.table[(export.op_skill[op], src)].items() if d == dest)
+        name = f"{op}-s{k}"
+        back[name] = (op, src)
+        actions.append(pddl.action.Action(
+            name, [], precondition=_state(src, vocab, preds),
+            effect=base.And(*_changes(src, dest, vocab, preds, reward))))
+    reqs = [R.STRIPS, R.NEG_PRECONDITION]
+    if _has_or(export.goal):
+        reqs.append(R.DIS_PRECONDITION)
+    return pddl.core.Domain(f"{DOMAIN}-grounded", requirements=reqs,
+                            predicates=list(preds.values()), actions=actions), back

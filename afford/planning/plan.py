@@ -1,7 +1,8 @@
 """``afford plan``: solve a goal over the learned symbols with Fast Downward, closed loop.
 
 The domain is :mod:`afford.planning.export`'s (the RUN's vocabulary and the transitions its log
-shows, most-likely-change determinization), handed to Fast Downward through unified-planning
+shows, all-outcomes determinization by default), grounded to one STRIPS operator per
+(operator, source state) (:func:`afford.planning.export.grounded`), handed to Fast Downward through unified-planning
 (``up-fast-downward``; the optional extra ``planning``). Each episode of the task's fixed
 evaluation layouts (``evaluation.seed`` + i, as train-policy's evaluations) runs closed loop:
 
@@ -34,6 +35,8 @@ from afford.planning.export import Export, load_export
 from afford.planning.symbols import REWARD, goal_holds, goal_text
 
 PLANNER = "fast-downward"
+#: Seconds one Fast Downward call may take (the run stops with a one-line error past it).
+PLANNER_TIMEOUT = 120
 #: An operator whose outcome was not the predicted one this many times from the same atoms in
 #: one episode is not counted on from there for the rest of the episode (the planner gets the
 #: domain without that effect): an aliased state (e.g. "visible, not pickable" for a large
@@ -59,14 +62,12 @@ class Planner:
     initial state set per call."""
 
     def __init__(self, export: Export) -> None:
-        from afford.planning.export import domain_text, problem_text
-
         up = _up()
         from unified_planning.io import PDDLReader
 
         self.export = export
-        self._reader, self._domain_text, self._problem_text = (PDDLReader, domain_text,
-                                                               problem_text)
+        self._reader = PDDLReader
+        self.back: dict[str, tuple[str, str]] = {}  # grounded operator -> (operator, atoms)
         self.problems: dict[frozenset[tuple[str, str]], Any] = {}
         self.engine = up.OneshotPlanner(name=PLANNER)
         self.cache: dict[tuple[str, bool, frozenset[tuple[str, str]]], list[str] | None] = {}
@@ -77,24 +78,34 @@ class Planner:
         self.engine.__exit__(None, None, None)
 
     def _problem(self, exclude: frozenset[tuple[str, str]]) -> Any:
-        """The unified-planning problem of the domain without ``exclude``'s effects."""
+        """The unified-planning problem of the grounded domain without ``exclude``'s effects
+        (:func:`afford.planning.export.grounded`)."""
         if exclude not in self.problems:
-            from afford.planning.export import build
+            from afford.planning.export import _pddl, grounded, problem
 
-            ex = self.export
-            if exclude:
-                ex = build(ex.vocabulary, ex.observed, goal_text(ex.goal), exclude=exclude,
-                           determinization=ex.determinization)
-            start = "0" * len(ex.vocabulary.symbols)
-            prob = self._reader().parse_problem_string(
-                self._domain_text(ex), self._problem_text(ex, start, "start"))
-            # an operator with no effect left cannot help and Fast Downward's translator
-            # refuses an action without :effect, which is how unified-planning writes it
-            useful = [a for a in prob.actions if a.effects or a.conditional_effects]
-            prob.clear_actions()
-            prob.add_actions(useful)
-            self.problems[exclude] = prob
+            domain, back = grounded(self.export, exclude)
+            self.back.update(back)
+            fmt = _pddl().formatter
+            start = "0" * len(self.export.vocabulary.symbols)
+            prob = problem(self.export, start, "start")
+            prob = _pddl().core.Problem("start", domain=domain, init=prob.init, goal=prob.goal)
+            self.problems[exclude] = self._reader().parse_problem_string(
+                fmt.domain_to_string(domain), fmt.problem_to_string(prob))
         return self.problems[exclude]
+
+    def _solve(self, p: Any) -> Any:
+        """One Fast Downward call, in a folder of its own: its driver writes ``output.sas``
+        into the working folder, so two runs in one folder read each other's tasks."""
+        import os
+        import tempfile
+
+        old = os.getcwd()
+        with tempfile.TemporaryDirectory(prefix="afford-fd-") as d:
+            os.chdir(d)
+            try:
+                return self.engine.solve(p, timeout=PLANNER_TIMEOUT)
+            finally:
+                os.chdir(old)
 
     def plan(self, atoms: str, rewarded: bool,
              exclude: frozenset[tuple[str, str]] = frozenset()) -> list[str] | None:
@@ -112,16 +123,18 @@ class Planner:
             p.set_initial_value(up.FluentExp(fluents[s.pddl]), c == "1")
         p.set_initial_value(up.FluentExp(fluents[REWARD]), rewarded)
         t0 = time.perf_counter()
-        res = self.engine.solve(p)
+        res = self._solve(p)
         self.seconds.append(time.perf_counter() - t0)
         self.calls += 1
         status = res.status.name
+        if status == "TIMEOUT":
+            raise AffordError(f"{PLANNER}: no plan from {atoms} within {PLANNER_TIMEOUT} s")
         if res.plan is None and status not in ("UNSOLVABLE_PROVEN", "UNSOLVABLE_INCOMPLETELY"):
             log = " ".join(m.message for m in res.log_messages or [])[-300:]
             raise AffordError(f"{PLANNER}: {status.lower()} from {atoms}: {' '.join(log.split())}")
         plan = None
         if res.plan is not None:
-            plan = [a.action.name for a in res.plan.actions]
+            plan = [self.back[a.action.name][0] for a in res.plan.actions]
         self.cache[key] = plan
         return list(plan) if plan is not None else None
 
