@@ -1,4 +1,8 @@
-"""Atomic file output: write to a temporary file in the same folder, fsync, rename."""
+"""Atomic file output: write to a temporary file in the same folder, fsync, rename.
+
+The temporary file is created with mode 0o666 filtered by the umask, as ``open(path, "w")``
+creates a file (``tempfile.mkstemp`` would make every output private, ``-rw-------``).
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,7 @@ import csv
 import io
 import json
 import os
-import tempfile
+import secrets
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -18,7 +22,7 @@ def atomic_write(path: Path | str, write: Callable[[IO[Any]], None], binary: boo
     """Call ``write(f)`` on a temp file next to ``path`` and atomically rename it into place."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = _create_temp(path)
     try:
         with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})) as f:
             write(f)
@@ -32,6 +36,19 @@ def atomic_write(path: Path | str, write: Callable[[IO[Any]], None], binary: boo
             pass
         raise
     return path
+
+
+def _create_temp(path: Path) -> tuple[int, Path]:
+    """A new file ``.NAME.XXXXXXXX.tmp`` next to ``path``, opened for writing; its mode is what
+    the umask gives (0o666 & ~umask), like any file ``open`` creates."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
+    for _ in range(100):
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+        try:
+            return os.open(tmp, flags, 0o666), tmp
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"{path.parent}: no free temporary name for {path.name}")
 
 
 def write_text(path: Path | str, text: str) -> Path:
