@@ -466,6 +466,7 @@ def test_replay_streams_the_whole_log_recording(small_log: Path, tmp_path: Path)
     from rich.console import Console
 
     from afford.replay import build_timeline, load_run, run_replay
+    from afford.replay.recording import recording_id, recording_name
     from afford.replay.senders import build_blueprint, send_timeline
 
     rerun = str(Path(sys.executable).parent / "rerun")
@@ -476,9 +477,9 @@ def test_replay_streams_the_whole_log_recording(small_log: Path, tmp_path: Path)
         tl = build_timeline(inp.log, inp.world, inp.state_space, inp.curve,
                             parse_episodes(episodes))
         whole = tmp_path / f"whole-{episodes}.rrd"
-        rec = rr.RecordingStream("afford", recording_id=f"afford-replay-{inp.run_dir.name}")
+        rec = rr.RecordingStream("afford", recording_id=recording_id(inp.log.path))
         rec.set_sinks(rr.FileSink(str(whole)))
-        rec.send_recording_name(inp.run_dir.name)
+        rec.send_recording_name(recording_name(inp.log.path))
         rec.send_blueprint(build_blueprint(False, False, tl.scenery.extent if tl.scenery else None))
         send_timeline(rec, tl)
         rec.flush(timeout_sec=10.0)

@@ -462,3 +462,35 @@ def test_cli_bad_episodes(small_log: Path, tmp_path: Path) -> None:
                             "--episodes", "x-y"])
     assert r.exit_code == 2
     assert "--episodes" in r.output and len(r.output.strip().splitlines()) == 1
+
+
+def _store_id(rrd: Path) -> tuple[str, str]:
+    """(application id, recording id) of a .rrd, as ``rerun rrd print`` shows them."""
+    r = subprocess.run([RERUN, "rrd", "print", str(rrd)], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    m = re.search(r'store_id: StoreId\(\s*Recording,\s*"([^"]*)",\s*"([^"]*)"', r.stdout)
+    assert m is not None, r.stdout[:2000]
+    return m.group(1), m.group(2)
+
+
+def test_replays_of_runs_in_like_named_folders_are_separate_recordings(
+        small_log: Path, tmp_path: Path) -> None:
+    """Every experiment job folder is ``seed-N``: the acquired and expert replays of one seed
+    must not share a recording id, or the viewer merges them into one recording."""
+    runs = [tmp_path / "jobs" / "train" / "forage" / rep / "seed-0" for rep in ("acquired",
+                                                                              "expert")]
+    ids = []
+    for run in runs:
+        shutil.copytree(small_log, run)
+        ids.append(_store_id(run_replay(run, console=quiet(), progress=False).path))
+    assert ids[0][0] == ids[1][0] == "afford"
+    assert ids[0][1] != ids[1][1]
+    again = run_replay(runs[0], out=tmp_path / "again.rrd", console=quiet(), progress=False)
+    assert _store_id(again.path) == ids[0]  # one run, one recording, however often replayed
+    bare = tmp_path / "foo.mcap"
+    shutil.copy(small_log / "experiences.mcap", bare)
+    shutil.copy(small_log / "experiences.mcap", tmp_path / "bar.mcap")
+    bare_ids = {_store_id(run_replay(p, console=quiet(), progress=False).path)[1]
+                for p in (bare, tmp_path / "bar.mcap")}
+    assert len(bare_ids) == 2 and not bare_ids & {i for _, i in ids}

@@ -17,6 +17,7 @@ progress bar (rich, transient; off with ``progress=False``) counts the experienc
 from __future__ import annotations
 
 import time
+import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -331,6 +332,32 @@ class _Replay:
         return tl
 
 
+def recording_id(log_path: Path) -> str:
+    """The Rerun recording id of a replay of the log ``log_path``: one per run, stable across
+    replays.
+
+    Derived from the log's resolved path (a UUID 5 of its ``file://`` URI; a run folder's log
+    is ``RUN/experiences.mcap``), so the replays of two runs never share an id (and the viewer
+    never merges them into one recording), even where the folder names are alike (every
+    experiment job folder is ``seed-N``), while a replay made again of the same run is the same
+    recording."""
+    uri = Path(log_path).resolve().as_uri()
+    return f"afford-replay-{uuid.uuid5(uuid.NAMESPACE_URL, uri)}"
+
+
+def recording_name(log_path: Path) -> str:
+    """The name the viewer shows for a replay of ``log_path``: its run folder's name (a bare
+    log's file name), for a run in an experiment the path below the ``jobs/`` folder
+    (``train/forage/acquired/seed-0``)."""
+    path = Path(log_path).resolve()
+    if path.name != "experiences.mcap":
+        return path.name
+    parts = path.parent.parts
+    if "jobs" in parts[:-1]:
+        return "/".join(parts[len(parts) - parts[::-1].index("jobs"):])
+    return parts[-1]
+
+
 def run_replay(run: Path | str, out: Path | None = None, spawn: bool = False,
                connect: str | None = None, episodes: str | None = None,
                console: Console | None = None, progress: bool = True,
@@ -364,10 +391,10 @@ def run_replay(run: Path | str, out: Path | None = None, spawn: bool = False,
             total = inp.reader.total if keep is None else None
             bar = prog.add_task("replay", total=total, stage="replaying the log")
             sinks, viewer_msgs = _sinks(tmp, url, host, port)
-            rec = rr.RecordingStream("afford", recording_id=f"afford-replay-{inp.run_dir.name}")
+            rec = rr.RecordingStream("afford", recording_id=recording_id(inp.log.path))
             try:
                 rec.set_sinks(*sinks)
-                rec.send_recording_name(inp.run_dir.name)
+                rec.send_recording_name(recording_name(inp.log.path))
                 replay = _Replay(inp, rec, keep, prog, bar)
                 tl = replay.run()
                 if keep is not None and tl.experiences == 0:
