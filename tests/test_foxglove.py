@@ -135,8 +135,11 @@ def test_scene_shows_the_layout_and_what_skills_did(run: Path) -> None:
         for o in objs:
             e = ents[f"object/{o['id']}"]
             meta = {kv.key: kv.value for kv in e.metadata}
+            # lengths in metres, like the geometry
             assert (meta["color"], meta["shape"], float(meta["size"])) == \
-                (o["color"], o["shape"], o["size"])
+                (o["color"], o["shape"], pytest.approx(o["size"] * 1e-3, abs=1e-12))
+            assert (float(meta["x"]), float(meta["y"])) == \
+                pytest.approx((o["x"] * 1e-3, o["y"] * 1e-3), abs=1e-12)
             assert e.frame_id == WORLD_FRAME and (e.triangles or e.lines)
             pts = [(p.x, p.y) for p in (e.triangles[0] if e.triangles else e.lines[0]).points]
             cx, cy = (sum(c) / len(pts) for c in zip(*pts, strict=True))
@@ -150,6 +153,70 @@ def test_scene_shows_the_layout_and_what_skills_did(run: Path) -> None:
         for ev in evs:
             frame = ROBOT_FRAME if ev["kind"] == "picked" else WORLD_FRAME
             assert (tf_end[lt], f"object/{ev['object']['id']}", frame) in scene_ids
+
+
+def test_every_scene_message_is_the_whole_scene(run: Path) -> None:
+    """Foxglove shows only the latest message of a topic after a seek: each SceneUpdate is a
+    delete-all and then the arena, the robot and every object where the JSON records put it
+    at that moment, the held one in the robot's frame, frame-locked (it moves with the robot)."""
+    msgs = _messages(run)
+    scenes = {lt: m for t, _, lt, m in msgs if t == TOPIC_SCENE}
+    tf_end = {lt: _ns(m.transforms[-1].timestamp) for t, _, lt, m in msgs if t == TOPIC_TF}
+    lying: dict[int, dict[str, Any]] = {}
+    held: dict[str, Any] | None = None
+    checked = picks = 0
+    for topic, _, lt, m in msgs:
+        if topic == TOPIC_EPISODE and m["event"] == "start":
+            lying = {o["id"]: o for o in m["layout"]["objects"]}
+            held = m["layout"].get("held")
+            at = lt
+        elif topic == TOPIC_TRAJECTORY and m["events"]:
+            for ev in m["events"]:
+                o = ev["object"]
+                if ev["kind"] == "picked":
+                    lying.pop(o["id"], None)
+                    held, picks = o, picks + 1
+                else:
+                    lying[o["id"]] = o
+                    held = None if held is not None and held["id"] == o["id"] else held
+            at = tf_end[lt]
+        else:
+            continue
+        up = scenes[at]
+        assert [d.type for d in up.deletions] == [up.deletions[0].ALL]
+        ents = {e.id: e for e in up.entities}
+        assert len(ents) == len(up.entities)
+        want = {"arena", "robot"} | {f"object/{i}" for i in lying} | \
+            ({f"object/{held['id']}"} if held else set())
+        assert set(ents) == want
+        assert ents["arena"].lines and ents["robot"].frame_locked
+        for i, o in lying.items():
+            e = ents[f"object/{i}"]
+            meta = {kv.key: kv.value for kv in e.metadata}
+            assert e.frame_id == WORLD_FRAME and not e.frame_locked
+            assert (float(meta["x"]), float(meta["y"])) == \
+                pytest.approx((o["x"] * 1e-3, o["y"] * 1e-3), abs=1e-12)
+        if held:
+            e = ents[f"object/{held['id']}"]
+            meta = {kv.key: kv.value for kv in e.metadata}
+            assert e.frame_id == ROBOT_FRAME and e.frame_locked and meta["held"] == "true"
+            assert float(meta["size"]) == pytest.approx(held["size"] * 1e-3, abs=1e-12)
+            assert float(meta["x"]) > 0 and float(meta["y"]) == 0  # just ahead of the robot
+        checked += 1
+    assert checked == len(scenes) and picks, (checked, len(scenes), picks)
+
+
+def test_scene_messages_are_as_protobuf_serializes_them(run: Path) -> None:
+    """The scene messages are put together from entity bytes (afford/logs/foxglove.py
+    FoxgloveChannels._scene): decoded and serialized again, each gives the same bytes."""
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+    from mcap.reader import make_reader
+
+    with open(run, "rb") as f:
+        raw = [m.data for _, c, m in make_reader(f).iter_messages(topics=[TOPIC_SCENE])]
+    assert len(raw) > 10
+    for data in raw:
+        assert SceneUpdate.FromString(data).SerializeToString() == data
 
 
 def test_no_foxglove_leaves_the_json_channels_as_they_were(tmp_path: Path,

@@ -8,12 +8,15 @@ channels say the same things in the published Foxglove protobuf schemas
 scene:
 
 ``/foxglove/scene`` (``foxglove.SceneUpdate``)
-    at each episode start: delete everything, then the arena (``Drawing.scenery``), the robot
-    (``Drawing.robot`` and ``Drawing.sensors``, in frame ``robot``, frame-locked) and one entity
-    ``object/<id>`` per layout object (outline and, for a convex outline, a filled triangle fan,
-    in ``Drawing.color``; every property of its layout record as entity metadata). After a step
-    whose events moved objects: those entities again (``picked``: held in front of the robot,
-    in frame ``robot``; ``dropped`` or any other kind: where the record puts it).
+    the whole scene in every message, after a delete-all: the arena (``Drawing.scenery``), the
+    robot (``Drawing.robot`` and ``Drawing.sensors``, in frame ``robot``, frame-locked) and one
+    entity ``object/<id>`` per object (outline and, for a convex outline, a filled triangle fan,
+    in ``Drawing.color``; every property of its layout record as entity metadata, lengths in
+    metres like the geometry). Sent at each episode start (the layout) and after each step
+    whose events moved objects (``picked``: the object held in front of the robot, in frame
+    ``robot`` and frame-locked, so it moves with the robot; ``dropped`` or any other kind:
+    where the record puts it). Foxglove shows the latest message of a topic after a seek, so
+    every message is complete: a seek anywhere shows the arena, the robot and every object.
 ``/foxglove/tf`` (``foxglove.FrameTransforms``)
     one message per step, stamped at its first trajectory sample, holding one
     ``foxglove.FrameTransform`` ``world`` -> ``robot`` per sample, each stamped at that sample's
@@ -26,7 +29,9 @@ scene:
 
 Units: Foxglove uses metres and seconds. Positions are the world's units times
 ``Drawing.metres_per_unit`` (optional attribute; default 0.001, since afford's physical worlds
-use millimetres; Minigrid says 1.0: a cell is a metre). Times are the run's simulated clock
+use millimetres; Minigrid says 1.0: a cell is a metre). So are the metadata ``x`` and ``y`` of
+an object and the properties the drawing names in its optional ``length_properties`` (foraging:
+``size``); a held object's ``x`` and ``y`` are where it is drawn, in the robot's frame. Times are the run's simulated clock
 (:class:`RunClock`): each episode's simulated time, continued from where the previous episode
 ended, in nanoseconds; every channel of the log, JSON ones included, is stamped on it.
 
@@ -55,6 +60,7 @@ from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from google.protobuf.timestamp_pb2 import Timestamp
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from afford.types import JSONDict
@@ -134,6 +140,27 @@ def _fan(n: int) -> tuple[int, ...]:
     return tuple(k for i in range(1, n - 1) for k in (0, i, i + 1))
 
 
+def _varint(n: int) -> bytes:
+    """``n`` (>= 0) as a protobuf base-128 varint."""
+    out = bytearray()
+    while n > 0x7F:
+        out.append((n & 0x7F) | 0x80)
+        n >>= 7
+    out.append(n)
+    return bytes(out)
+
+
+def _field(number: int, payload: bytes) -> bytes:
+    """A length-delimited protobuf field (an embedded message): tag, length, payload."""
+    return _varint(number << 3 | 2) + _varint(len(payload)) + payload
+
+
+def _body(entity: SceneEntity) -> bytes:
+    """A ``SceneEntity`` serialized without its timestamp (field 1), see ``_scene``."""
+    entity.ClearField("timestamp")
+    return entity.SerializeToString()
+
+
 def _stamp(ts: Any, ns: int) -> None:
     """Set a ``google.protobuf.Timestamp`` to ``ns`` nanoseconds (faster than FromNanoseconds)."""
     ts.seconds, ts.nanos = divmod(ns, 1_000_000_000)
@@ -153,9 +180,15 @@ class FoxgloveChannels:
         self.scale = float(getattr(drawing, "metres_per_unit", DEFAULT_METRES_PER_UNIT))
         self.topics = FOXGLOVE_TOPICS if drawing is not None else \
             tuple(t for t in FOXGLOVE_TOPICS if t != TOPIC_SCENE)
-        self._in_arena: dict[int, JSONDict] = {}
-        self._robot: SceneEntity | None = None
-        self._arenas: dict[tuple[Any, ...], SceneEntity] = {}
+        self.lengths = frozenset(("x", "y", *getattr(drawing, "length_properties", ())))
+        self._in_arena: dict[Any, JSONDict] = {}  # id -> the layout record of a lying object
+        self._held: JSONDict | None = None  # the held object's record
+        # entity bodies (serialized without their timestamp, see _scene)
+        self._arena: bytes | None = None  # this episode's arena
+        self._robot: bytes | None = None
+        self._arenas: dict[tuple[Any, ...], bytes] = {}
+        #: (id, held) -> (the record's items, its entity body): see _drawn_object
+        self._objects: dict[tuple[Any, bool], tuple[tuple[Any, ...], bytes]] = {}
         self._log_line = PbLog()  # step(): one log message, refilled
 
     # ------------------------------------------------------------------ scene
@@ -192,57 +225,89 @@ class FoxgloveChannels:
         else:
             e.lines.append(self._line(pts, color, OBJECT_LINE))
         add_pair = e.metadata.add  # in place (extend would copy each pair once more)
-        for k, v in obj.items():
-            add_pair(key=str(k), value=str(v))
+        lengths, scale = self.lengths, self.scale
+        for k, v in rec.items():
+            if k in lengths and isinstance(v, int | float) and not isinstance(v, bool):
+                add_pair(key=str(k), value=f"{float(v) * scale:.15g}")
+            else:
+                add_pair(key=str(k), value=str(v))
         if held:
             add_pair(key="held", value="true")
         return e
+
+    def _scene(self, ns: int) -> bytes:
+        """The whole scene at run-clock time ``ns``: a delete-all, then the arena, the robot,
+        every object lying in the arena and the held one (a complete message: see the module
+        docstring).
+
+        Every message re-sends every entity, most of them unchanged, so each entity is
+        serialized once without its timestamp (:meth:`_body`) and the message is put together
+        from those bytes: a message is the concatenation of its fields, and an entity's
+        timestamp is its field 1, so ``timestamp field + body`` is the entity as protobuf itself
+        serializes it (tests/test_foxglove.py checks that the messages re-serialize to the same
+        bytes)."""
+        assert self._arena is not None and self._robot is not None
+        stamp = Timestamp()
+        _stamp(stamp, ns)
+        ts = _field(1, stamp.SerializeToString())
+        dele = SceneEntityDeletion(type=SceneEntityDeletion.ALL)
+        _stamp(dele.timestamp, ns)
+        parts = [_field(1, dele.SerializeToString()), _field(2, ts + self._arena),
+                 _field(2, ts + self._robot)]
+        for o in self._in_arena.values():
+            parts.append(_field(2, ts + self._drawn_object(o, False)))
+        if self._held is not None:
+            parts.append(_field(2, ts + self._drawn_object(self._held, True)))
+        return b"".join(parts)
+
+    def _drawn_object(self, obj: JSONDict, held: bool) -> bytes:
+        """The entity body (:meth:`_body`) of a lying or held object, built once per record."""
+        key = (obj.get("id"), held)
+        rec = tuple(obj.items())
+        hit = self._objects.get(key)
+        if hit is not None and hit[0] == rec:
+            return hit[1]
+        if len(self._objects) >= 4096:
+            self._objects.clear()
+        body = _body(self._object(obj, 0, held))
+        self._objects[key] = (rec, body)
+        return body
 
     def episode_start(self, layout: JSONDict, t: float, ns: int) -> list[Message]:
         """The scene of an episode-start ``layout`` (``ns``: its run-clock time)."""
         if self.drawing is None:
             return []
         d, cfg = self.drawing, self.config
-        up = SceneUpdate()
-        dele = up.deletions.add(type=SceneEntityDeletion.ALL)
-        _stamp(dele.timestamp, ns)
         strips = d.scenery(cfg, layout)
         key = tuple((np.asarray(st.points, dtype=float).tobytes(), tuple(st.color), st.radius)
                     for st in strips)
         cached = self._arenas.get(key)
         if cached is None:  # built once per distinct scenery (foraging: one arena per config)
-            cached = self._entity("arena", WORLD_FRAME, 0)
+            arena = self._entity("arena", WORLD_FRAME, 0)
             for st in strips:
-                cached.lines.append(self._line(st.points, st.color, 2 * st.radius * self.scale))
+                arena.lines.append(self._line(st.points, st.color, 2 * st.radius * self.scale))
             if len(self._arenas) >= 64:
                 self._arenas.clear()
-            self._arenas[key] = cached
-        arena = SceneEntity()
-        arena.CopyFrom(cached)
-        _stamp(arena.timestamp, ns)
+            cached = self._arenas[key] = _body(arena)
+        self._arena = cached
         if self._robot is None:  # the same every episode: built once
-            self._robot = self._entity("robot", ROBOT_FRAME, 0)
+            robot = self._entity("robot", ROBOT_FRAME, 0)
             for strip in [*d.robot(cfg), *d.sensors(cfg)]:
-                self._robot.lines.append(self._line(strip.points, strip.color,
-                                                    2 * strip.radius * self.scale))
-        up.entities.append(arena)
-        robot = up.entities.add()
-        robot.CopyFrom(self._robot)
-        _stamp(robot.timestamp, ns)
+                robot.lines.append(self._line(strip.points, strip.color,
+                                              2 * strip.radius * self.scale))
+            self._robot = _body(robot)
         self._in_arena = {}
         for o in layout.get("objects") or []:
             if isinstance(o, Mapping) and "id" in o:
                 self._in_arena[o["id"]] = dict(o)
-                up.entities.append(self._object(o, ns, held=False))
         held = layout.get("held")
-        if isinstance(held, Mapping):
-            up.entities.append(self._object(held, ns, held=True))
-        return [(TOPIC_SCENE, t, up.SerializeToString())]
+        self._held = dict(held) if isinstance(held, Mapping) else None
+        return [(TOPIC_SCENE, t, self._scene(ns))]
 
     def _events(self, events: list[JSONDict], t: float, ns: int) -> list[Message]:
-        if self.drawing is None or not events:
+        if self.drawing is None or self._arena is None or not events:
             return []
-        up = SceneUpdate()
+        moved = False
         for ev in events:
             obj = ev.get("object")
             if not isinstance(obj, Mapping) or "id" not in obj:
@@ -250,11 +315,14 @@ class FoxgloveChannels:
             oid, kind = obj["id"], ev.get("kind")
             if kind == "picked":
                 self._in_arena.pop(oid, None)
-                up.entities.append(self._object(obj, ns, held=True))
+                self._held = dict(obj)
+                moved = True
             elif kind == "dropped" or oid in self._in_arena:
+                if self._held is not None and self._held.get("id") == oid:
+                    self._held = None
                 self._in_arena[oid] = dict(obj)
-                up.entities.append(self._object(obj, ns, held=False))
-        return [(TOPIC_SCENE, t, up.SerializeToString())] if up.entities else []
+                moved = True
+        return [(TOPIC_SCENE, t, self._scene(ns))] if moved else []
 
     # ------------------------------------------------------------------ a step
     def step(self, trajectory: JSONDict | None, experience: JSONDict,

@@ -18,7 +18,9 @@ trajectory during every skill, the objects the skills picked or dropped) and ask
 
 Units are the world's (foraging: millimetres and radians; Minigrid: cells); the world frame is
 y-up. An optional attribute ``metres_per_unit`` (default 0.001) scales them to metres for the
-logs' Foxglove channels (:mod:`afford.logs.foxglove`).
+logs' Foxglove channels (:mod:`afford.logs.foxglove`), which give object metadata in metres too:
+the pose's ``x`` and ``y`` and the properties an optional attribute ``length_properties`` names
+(foraging: ``("size",)``).
 Colours are RGB or RGBA tuples of 0..255 ints. Every method is pure and cheap: replay calls
 :meth:`Drawing.outline` for every object each time the set of objects changes.
 """

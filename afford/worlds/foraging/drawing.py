@@ -46,6 +46,10 @@ def _object(obj: JSONDict) -> WorldObject:
 class ForagingDrawing:
     """The foraging world's drawing (stateless; one instance serves every config)."""
 
+    #: Object properties in millimetres besides the pose's x and y: the logs' Foxglove channels
+    #: give them in metres, like the geometry (afford/logs/foxglove.py).
+    length_properties = ("size",)
+
     def extent(self, config: WorldConfig, layout: JSONDict) -> Extent:
         arena = layout.get("arena") or {}
         return (0.0, 0.0, float(arena.get("width", config.arena.width)),
