@@ -6,7 +6,8 @@ A task file (``configs/tasks/*.yaml``) is the only place episode rules live — 
 * ``rewards``: an ordered list of rules, first match wins, no match = 0. Each rule names an
   ``event``: one of the world's object events (foraging: ``picked`` — a pick grasped an object,
   ``dropped`` — a drop put one down), ``action`` (any skill ended; ``action_name`` restricts
-  it) or ``world`` (the world's own reward, when it has one, times ``reward``). Further keys
+  it) or ``world`` (the world's own reward times ``reward``; only for a world that has one,
+  ``WorldKind.world_reward``: Minigrid). Further keys
   filter the object involved by the world's object properties: ``color: red`` (equality) or
   ``size_min`` / ``size_max`` (bounds on a numeric property).
 * ``terminate_when``: the episode ends when the agent holds an object matching this filter
@@ -192,9 +193,14 @@ def load_task(path: Path | str, world_kind: Any = None) -> TaskConfig:
 def check_task(task: TaskConfig, world_kind: Any, source: str = "task") -> None:
     """One-line ConfigError unless the task's events, skills and filters fit the world."""
     props = world_kind.object_properties
-    events = (*world_kind.events, *GENERIC_EVENTS)
+    own = getattr(world_kind, "world_reward", False)
+    events = (*world_kind.events, *(e for e in GENERIC_EVENTS if own or e != "world"))
     for i, rule in enumerate(task.rewards):
         where = f"{source}: key 'rewards.{i}"
+        if rule.event == "world" and not own:
+            raise ConfigError(f"{where}.event': the {world_kind.name} world has no reward of its "
+                              f"own, so event 'world' never fires; expected one of "
+                              f"{list(events)}")
         if rule.event not in events:
             raise ConfigError(f"{where}.event': expected one of {list(events)}, got {rule.event!r}")
         if rule.action_name is not None and rule.action_name not in world_kind.skills:

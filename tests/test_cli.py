@@ -169,6 +169,11 @@ MISTAKES: list[tuple[list[str], str]] = [
     (["train-policy", "--representation", "expert", "--task", "badtask.yaml"],
      "badtask.yaml: key 'rewards.0.event'"),
     (["simulate", "--task", "badtask.yaml"], "badtask.yaml: key 'rewards.0.event'"),
+    # a task of another world: foraging has no reward of its own (a run paying 0 throughout)
+    (["train-policy", "--representation", "expert", "--task", "tasks/minigrid-doorkey"],
+     "minigrid-doorkey.yaml: key 'rewards.0.event': the foraging world has no reward of its "
+     "own, so event 'world' never fires; expected one of ['picked', 'dropped', 'action']"),
+    (["simulate", "--task", "tasks/minigrid-explore"], "the foraging world has no reward"),
     (["train-policy", "--representation", "acquired"], "--conditions"),
     (["learn-conditions", "nolog.mcap"], "nolog.mcap"),
     (["learn-conditions", "folder", "--seed", "-1"], "--seed: expected an integer >= 0"),

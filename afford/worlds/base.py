@@ -155,6 +155,9 @@ class WorldKind:
     object_properties: Mapping[str, tuple[str, ...] | None] = field(default_factory=dict)
     #: event kinds its skills report (``picked``, ``dropped``, ...)
     events: tuple[str, ...] = ()
+    #: whether its skills report a reward of its own (``SkillResult.world_reward``, Minigrid's):
+    #: only then may a task's reward rule use the event ``world``
+    world_reward: bool = False
     expert: ExpertPolicy | None = None
     representations: Mapping[str, RepresentationFactory] = field(default_factory=dict)
     observation: Observation | None = None

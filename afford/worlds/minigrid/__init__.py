@@ -41,6 +41,7 @@ KIND = WorldKind(
     snapshot_schema=SNAPSHOT_SCHEMA,
     object_properties={"type": OBJECT_TYPES, "color": COLORS, "state": STATES},
     events=("picked", "dropped", "toggled"),
+    world_reward=True,
     expert=expert_action,
     representations=REPRESENTATIONS,
     drawing=DRAWING,
