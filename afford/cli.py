@@ -268,7 +268,6 @@ def simulate(
     _choice("--policy", policy, POLICIES)
     _at_least("--experiences", experiences, 1, MAX_LOG_EXPERIENCES)
     _at_least("--seed", seed, 0, MAX_SEED)
-    run_dir = _run_dir(out, force, "simulate")
     _warnings_to_console()
     from afford.simulate import exploration_task, outcome_table, run_simulate
     from afford.tasks import load_task
@@ -276,6 +275,7 @@ def simulate(
 
     world_cfg = load_world_config(_config(world, DEFAULT_WORLD))
     task_cfg = load_task(_config(task, exploration_task(world_cfg)), kind_of(world_cfg))
+    run_dir = _run_dir(out, force, "simulate")  # the inputs first, then the output
 
     summary = run_simulate(world_cfg, task_cfg, run_dir, experiences=experiences, seed=seed,
                            policy=policy, console=_console(), force=force, foxglove=foxglove)
@@ -304,11 +304,17 @@ def learn_conditions(
     """Learn outcome predictors and indicators (affordances and goals) from experience logs."""
     _at_least("--seed", seed, 0, MAX_SEED)
     _warnings_to_console()
-    from afford.learn_conditions import check_out, load_ga_config, run_learn_conditions
+    from afford.learn_conditions import (
+        check_logs,
+        check_out,
+        load_ga_config,
+        run_learn_conditions,
+    )
     from afford.logs import resolve_log_path
 
     cfg = load_ga_config(_config(ga, DEFAULT_GA))
     resolved = [resolve_log_path(p) for p in logs]
+    check_logs(resolved, salvage)  # the inputs first, then the outputs
     out_path = _path("--out", out) or resolved[0].parent / "conditions.yaml"
     check_out(out_path, force)
     run_learn_conditions(cfg, logs, out_path, seed=seed, convergence=convergence,
@@ -337,7 +343,6 @@ def train_policy(
     """Learn a task policy online over an internal state space, splitting states where needed."""
     _at_least("--experiences", experiences, 1, MAX_TASK_EXPERIENCES)
     _at_least("--seed", seed, 0, MAX_SEED)
-    run_dir = _run_dir(out, force, "train")
     _warnings_to_console()
     from afford.tasks import load_task
     from afford.worlds import kind_of, load_world_config
@@ -347,6 +352,7 @@ def train_policy(
     from afford.train_policy import check_representation, run_train_policy
 
     check_representation(representation, world_cfg, conditions)
+    run_dir = _run_dir(out, force, "train")  # the inputs first, then the output
     run_train_policy(world_cfg, task_cfg, run_dir, representation=representation,
                      conditions=conditions, experiences=experiences, seed=seed,
                      console=_console(), force=force)

@@ -154,10 +154,45 @@ def read_features(logs: Sequence[Path], policy: str = "strict"
     return world, features[0], sources
 
 
+def _world_of(log: Any, path: Path, world: str | None, first: Path) -> Any:
+    """The world kind of an open log; an error unless it is known and ``world`` (the first
+    log's, None for the first log)."""
+    from afford.worlds import get_kind
+
+    if world is not None and log.world != world:
+        raise AffordError(f"{path}: a log of world {log.world!r}, but {first} is "
+                          f"of world {world!r}; expected logs of one world")
+    try:
+        return get_kind(log.world)
+    except AffordError as e:
+        raise LogError(f"{path}: {e}") from None
+
+
+def check_logs(logs: Sequence[Path], salvage: bool = False) -> None:
+    """One-line errors for logs that cannot be learned from, before any output is checked:
+    each opens as an afford log (header, metadata, channels; ``salvage``: as ``--salvage``
+    reads it), of a known world, all of one world. Reads no experience."""
+    from afford.logs import TOPIC_EXPERIENCE, open_log, resolve_log_path
+
+    if not logs:
+        raise AffordError("learn-conditions: expected at least one experience log")
+    world: str | None = None
+    for lp in logs:
+        path = resolve_log_path(lp)
+        try:
+            with open_log(path, policy="salvage" if salvage else "strict",
+                          topics=(TOPIC_EXPERIENCE,)) as log:
+                _world_of(log, path, world, logs[0])
+                world = log.world
+        except LogError as e:
+            if getattr(e, "loss", False):
+                raise LogError(f"{e}; learn from what is intact with --salvage") from None
+            raise
+
+
 def _read(logs: Sequence[Path], policy: str, add: Any, start: Any = None
           ) -> tuple[str, int, list[dict[str, Any]]]:
     from afford.logs import TOPIC_EXPERIENCE, open_log, resolve_log_path
-    from afford.worlds import get_kind
 
     if not logs:
         raise AffordError("learn-conditions: expected at least one experience log")
@@ -169,16 +204,9 @@ def _read(logs: Sequence[Path], policy: str, add: Any, start: Any = None
         n = 0
         try:
             with open_log(path, policy=policy, topics=(TOPIC_EXPERIENCE,)) as log:
-                if world is not None and log.world != world:
-                    raise AffordError(f"{path}: a log of world {log.world!r}, but {logs[0]} is "
-                                      f"of world {world!r}; expected logs of one world")
-                if world is None:
-                    try:
-                        kind = get_kind(log.world)
-                    except AffordError as e:
-                        raise LogError(f"{path}: {e}") from None
-                    if start is not None:
-                        start(kind)
+                kind = _world_of(log, path, world, logs[0])
+                if world is None and start is not None:
+                    start(kind)
                 world = log.world
                 for e in log.experiences():
                     add(e)
@@ -236,6 +264,7 @@ def run_learn_conditions(config: ConditionsConfig, logs: list[Path], out: Path,
             raise AffordError(f"--seed: expected >= 0, got {seed}")
         config = config.model_copy(update={"seed": int(seed)})
     out = Path(out)
+    check_logs(logs, salvage)  # the inputs first, then the outputs
     check_out(out, force)  # before the long part (checked again when the files move in)
     world, features, sources = read_features(logs, "salvage" if salvage else "strict")
     kind = get_kind(world)

@@ -3,6 +3,7 @@ errors with exit status 2 that leave the disk untouched."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -187,6 +188,13 @@ MISTAKES: list[tuple[list[str], str]] = [
     (["experiment", "--seeds", "100000"], "--seeds: expected an integer <= 1000"),
     (["experiment", "--workers", "100000"], "--workers: expected an integer <= "),
     (["learn-conditions", "run"], "run/conditions.yaml: already exists; use --force"),
+    # the inputs are checked before the outputs: a file that is no log, beside a conditions.yaml
+    (["learn-conditions", "run/config.yaml"], "run/config.yaml: not an MCAP file"),
+    (["learn-conditions", "run", "folder"], "folder: not a run folder"),
+    (["train-policy", "--representation", "expert", "--world", "bad.yaml", "--out", "run"],
+     "bad.yaml"),
+    (["train-policy", "--representation", "nope", "--out", "run"], "representation: expected"),
+    (["simulate", "--task", "badtask.yaml", "--out", "run"], "badtask.yaml: key 'rewards.0.event'"),
     (["learn-conditions", "run", "--out", "folder"], "--out folder: expected a file name"),
     (["learn-conditions", "run", "--out", "afile/c.yaml"], "afile is a file"),
     (["learn-conditions"], "Missing argument 'LOGS'"),
@@ -205,7 +213,8 @@ MISTAKES: list[tuple[list[str], str]] = [
 
 @pytest.mark.parametrize(("args", "message"), MISTAKES, ids=[" ".join(a) for a, _ in MISTAKES])
 def test_mistakes_are_one_line_errors_and_write_nothing(
-        args: list[str], message: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        args: list[str], message: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        small_log: Path) -> None:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "bad.yaml").write_text(BAD_WORLD)
     (tmp_path / "badtask.yaml").write_text(BAD_TASK)
@@ -213,8 +222,9 @@ def test_mistakes_are_one_line_errors_and_write_nothing(
     (tmp_path / "afile").write_text("x")
     (tmp_path / "notes").mkdir()
     (tmp_path / "notes" / "todo.txt").write_text("not a run")
-    (tmp_path / "run").mkdir()  # looks like a run folder: the checks come before any reading
-    for name in ("experiences.mcap", "conditions.yaml", "replay.rrd"):
+    (tmp_path / "run").mkdir()  # a run folder: the inputs are checked, then the outputs
+    shutil.copy(small_log / "experiences.mcap", tmp_path / "run" / "experiences.mcap")
+    for name in ("conditions.yaml", "replay.rrd", "config.yaml"):
         (tmp_path / "run" / name).write_text("x")
     before = _listing(tmp_path)
     r = runner.invoke(app, args)
