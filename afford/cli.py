@@ -23,6 +23,7 @@ import errno
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from functools import cache, wraps
 from pathlib import Path
@@ -410,6 +411,7 @@ def experiment(
                              "ray://HOST:PORT; default: a local Ray instance)")] = None,
 ) -> None:
     """The paper's comparison: all representations x seeds, figures and a summary table."""
+    started = time.perf_counter()  # the wall time printed at the end includes Ray's start
     _choice("--backend", backend, BACKENDS)
     _at_least("--workers", workers, 1, MAX_WORKERS)
     _at_least("--seeds", seeds, 1, MAX_SEEDS)
@@ -428,16 +430,13 @@ def experiment(
     cfg = load_experiment(_config(config, DEFAULT_EXPERIMENT))
     if backend != "ray":
         run_experiment(cfg, run_dir, workers=workers, seeds=seeds, full=full,
-                       console=_console(), backend=backend)
+                       console=_console(), backend=backend, started=started)
         return
     from afford.backends import make_backend
 
-    be = make_backend("ray", workers, address)  # connects (bounded) before anything is written
-    try:
-        run_experiment(cfg, run_dir, workers=workers, seeds=seeds, full=full,
-                       console=_console(), backend=be)
-    finally:
-        be.close()
+    # made only when a job is left to run, and then (bounded) before anything is written
+    run_experiment(cfg, run_dir, workers=workers, seeds=seeds, full=full, console=_console(),
+                   backend=lambda: make_backend("ray", workers, address), started=started)
 
 
 @app.command()

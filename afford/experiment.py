@@ -16,8 +16,9 @@ processes; ``serial``: in process; ``ray``: Ray tasks on a local instance or a c
 :mod:`afford.backends`).
 
 A re-run with the same folder skips finished jobs (:func:`afford.jobs.is_done`) and starts
-unfinished ones from scratch. Once every job has finished, the experiment writes the results
-index (``results.json`` / ``results.csv``, see :mod:`afford.report`) and then
+unfinished ones from scratch. The results index (``results.json`` / ``results.csv``, see
+:mod:`afford.report`) is written at the start and rewritten atomically as each job finishes,
+the unfinished jobs listed as ``pending``; once every job has finished,
 :func:`afford.report.run_report` makes the figures (PNG + the CSV behind each) and
 ``summary.md`` / ``summary.csv`` from the folder alone (``afford report DIR`` does the same).
 
@@ -43,12 +44,14 @@ import io
 import shutil
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 from rich.console import Console
+from rich.table import Table
 
 from afford.backends import Backend, LocalProcessBackend, SerialBackend, make_backend
 from afford.config import StrictModel, dump_config, key_error, load_yaml, validate
@@ -60,6 +63,7 @@ from afford.report import (
     RESULTS_CSV,
     RESULTS_JSON,
     JobEntry,
+    TrainEntry,
     TrainRun,
     run_report,
     write_results_index,
@@ -79,6 +83,8 @@ MAX_TASK_EXPERIENCES = 100_000
 MAX_SEEDS = 1000
 MAX_SEED = 2**63 - 1
 MAX_JOBS = 100_000
+#: Rows of the live table of finished jobs (the latest ones).
+TABLE_ROWS = 12
 
 
 class ExplorationConfig(StrictModel):
@@ -292,8 +298,6 @@ def _run(job: Job) -> dict[str, Any]:
     run_dir = job.path
     if run_dir.exists():  # an unfinished earlier attempt: start from scratch
         shutil.rmtree(run_dir)
-    if job.kind == "conditions":  # simulate and train stage their folder: it appears finished
-        run_dir.mkdir(parents=True)
     quiet = Console(file=io.StringIO())
     if job.kind == "simulate":
         from afford.simulate import run_simulate
@@ -305,10 +309,13 @@ def _run(job: Job) -> dict[str, Any]:
         return {"experiences": s.experiences, "episodes": s.episodes}
     if job.kind == "conditions":
         from afford.learn_conditions import load_ga_config, run_learn_conditions
+        from afford.runs import staged_run_dir
 
         cfg = load_ga_config(p["config"])
-        run_learn_conditions(cfg, [Path(p["log"])], run_dir / "conditions.yaml",
-                             convergence=bool(p.get("convergence")), console=None)
+        # staged like simulate and train: the folder appears finished (a Ctrl-C leaves none)
+        with staged_run_dir(run_dir) as tmp:
+            run_learn_conditions(cfg, [Path(p["log"])], tmp / "conditions.yaml",
+                                 convergence=bool(p.get("convergence")), console=None)
         return {}
     if job.kind == "train":
         from afford.train_policy import run_train_policy
@@ -496,8 +503,11 @@ class ExperimentResult:
         return sum(1 for r in self.results if r.skipped)
 
 
-def write_index(plan: Plan, run_dir: Path) -> Path:
-    """The results index of a finished experiment (``results.json`` / ``results.csv``)."""
+def write_index(plan: Plan, run_dir: Path, finished: set[Path] | None = None,
+                cache: dict[TrainRun, TrainEntry] | None = None) -> Path:
+    """The results index (``results.json`` / ``results.csv``, each rewritten atomically) of the
+    experiment's jobs whose folders are in ``finished`` (None: every job), the others listed as
+    ``pending``; ``cache`` keeps the finished train runs' numbers between calls."""
     root = Path(run_dir).resolve()
 
     def rel(j: Job) -> str:
@@ -506,68 +516,77 @@ def write_index(plan: Plan, run_dir: Path) -> Path:
     def entry(j: Job) -> JobEntry:
         return JobEntry(kind=j.kind, run_dir=rel(j), params=portable_params(j))
 
+    def done(j: Job) -> bool:
+        return finished is None or j.path in finished
+
     return write_results_index(
         Path(run_dir), plan.seeds, plan.experiences, entry(plan.exploration),
         entry(plan.conditions), None if plan.sparse is None else entry(plan.sparse),
         None if plan.sparse_conditions is None else entry(plan.sparse_conditions),
         [TrainRun(task, rep, seed, rel(j), int(j.params["experiences"]))
-         for (task, rep, seed), j in plan.train.items()])
+         for (task, rep, seed), j in plan.train.items() if done(j)],
+        pending=[rel(j) for j in plan.jobs if not done(j)], cache=cache)
+
+
+def _finished_table(rows: list[JobResult], total: int) -> Table:
+    """The live table of the jobs this sweep finished (the latest :data:`TABLE_ROWS`)."""
+    t = Table(title=f"finished jobs: {len(rows)} run of {total}", title_justify="left",
+              caption=f"... and {len(rows) - TABLE_ROWS} earlier"
+              if len(rows) > TABLE_ROWS else None, caption_justify="left")
+    for col in ("job", "status", "seconds", "final return", "states", "splits"):
+        t.add_column(col, justify="left" if col in ("job", "status") else "right")
+    for r in rows[-TABLE_ROWS:]:
+        info = r.info or {}
+        ret = info.get("final_return")
+        t.add_row(r.job.name, "ok" if r.ok else "FAILED", f"{r.seconds:.1f}",
+                  "" if ret is None else f"{ret:.3f}", str(info.get("states_visited", "")),
+                  str(info.get("splits", "")))
+    return t
 
 
 def run_experiment(cfg: ExperimentConfig, run_dir: Path, workers: int | None = None,
                    seeds: int | None = None, full: bool = False, console: Console | None = None,
-                   backend: Backend | str | None = None, progress: bool = True
-                   ) -> ExperimentResult:
+                   backend: Backend | str | Callable[[], Backend] | None = None,
+                   progress: bool = True, started: float | None = None) -> ExperimentResult:
     """Run (or resume) the experiment in ``run_dir``; then write the results index and, through
     :func:`afford.report.run_report`, the figures, summary.md and summary.csv.
 
     ``backend`` is a :class:`Backend` (left open for the caller to close), a backend name for
-    :func:`afford.backends.make_backend`, or None: ``serial`` when ``workers == 1``, else
-    ``local``.
+    :func:`afford.backends.make_backend`, a function that makes one (called, and its backend
+    closed, only when a job is left to run, before anything is written: a sweep whose jobs
+    have all finished starts no Ray) or None: ``serial`` when ``workers == 1``, else ``local``.
+    The results index is written at the start and rewritten (atomically) as each job finishes,
+    its unfinished jobs listed as ``pending``. ``started``: the ``time.perf_counter()`` the
+    command started at (default: now), for the wall time printed at the end. While it runs,
+    a live table (rich) shows the finished jobs above the progress bar.
     """
     console = console or Console()
-    t0 = time.perf_counter()
+    t0 = time.perf_counter() if started is None else started
     run_dir = Path(run_dir)
     plan = plan_experiment(cfg, run_dir, seeds=seeds, full=full)
+    check_resumable_dir(run_dir, "experiment.yaml")  # new, empty, or an experiment to resume
+    finished = {j.path for j in plan.jobs if is_done(j)}
+    left = len(finished) < len(plan.jobs)
+    own_backend = True
     if backend is None or isinstance(backend, str):
-        be = make_backend(backend or ("serial" if workers == 1 else "local"), workers)
-        own_backend = True
+        name = backend or ("serial" if workers == 1 else "local")
+        be = make_backend(name, workers) if left or name != "ray" else SerialBackend()
+    elif callable(backend) and not hasattr(backend, "map"):
+        be = backend() if left else SerialBackend()
     else:
         be, own_backend = backend, False
-    check_resumable_dir(run_dir, "experiment.yaml")  # new, empty, or an experiment to resume
-    run_dir.mkdir(parents=True, exist_ok=True)
-    # the index exists only while it describes the folder: from here until every job is done
-    # it does not
-    for name in (RESULTS_JSON, RESULTS_CSV):
-        (run_dir / name).unlink(missing_ok=True)
-    write_yaml(run_dir / "experiment.yaml",
-               {"experiment": dump_config(cfg), "resolved": {
-                   "seeds": plan.seeds, "experiences": plan.experiences, "full": full}},
-               header="# resolved config of this afford experiment run")
-    results: list[JobResult] = []
-    failed: list[JobResult] = []
-    prog = progress_bar("experiment {task.description}", console, progress, field="info",
-                        transient=False)
     try:
-        with prog:
-            bar = prog.add_task(cfg.name, total=len(plan.jobs), info="")
-            for stage in plan.stages:
-                todo = []
-                for j in stage:
-                    if is_done(j):
-                        results.append(JobResult(j, ok=True, seconds=0.0, skipped=True))
-                        prog.advance(bar)
-                    else:
-                        todo.append(j)
-                if failed:  # a later stage depends on the failed one
-                    break
-                for r in be.map(run_job, todo):
-                    results.append(r)
-                    if not r.ok:
-                        failed.append(r)
-                    prog.advance(bar)
-                    prog.update(bar, info=f"{r.job.name} {'ok' if r.ok else 'FAILED'} "
-                                          f"({r.seconds:.1f} s)")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        for name in (RESULTS_JSON, RESULTS_CSV):  # until the index below describes this plan
+            (run_dir / name).unlink(missing_ok=True)
+        write_yaml(run_dir / "experiment.yaml",
+                   {"experiment": dump_config(cfg), "resolved": {
+                       "seeds": plan.seeds, "experiences": plan.experiences, "full": full}},
+                   header="# resolved config of this afford experiment run")
+        cache: dict[TrainRun, TrainEntry] = {}
+        write_index(plan, run_dir, finished, cache)
+        results, failed = _sweep(plan, be, run_dir, finished, cache, console, progress,
+                                 cfg.name)
     finally:
         if own_backend:
             be.close()
@@ -576,13 +595,50 @@ def run_experiment(cfg: ExperimentConfig, run_dir: Path, workers: int | None = N
         raise AffordError(f"{len(failed)} experiment job(s) failed; first: {first.job.name}: "
                           f"{first.error} (traceback in {first.job.path / 'error.txt'}); "
                           f"re-run with --out {run_dir} to resume")
-    index = write_index(plan, run_dir)
+    index = write_index(plan, run_dir, cache=cache)
     summary = run_report(run_dir, console=console)
     secs = time.perf_counter() - t0
     res = ExperimentResult(run_dir, plan, results, secs, summary)
     console.print(f"{res.ran} job(s) run, {res.skipped} skipped (finished earlier); "
                   f"{secs:.1f} s wall; results index {index}")
     return res
+
+
+def _sweep(plan: Plan, be: Backend, run_dir: Path, finished: set[Path],
+           cache: dict[TrainRun, TrainEntry], console: Console, progress: bool, label: str
+           ) -> tuple[list[JobResult], list[JobResult]]:
+    """Run the plan's unfinished jobs stage by stage; the index is rewritten as each job
+    finishes. Returns (every job's result, the failed ones)."""
+    results: list[JobResult] = []
+    failed: list[JobResult] = []
+    ran: list[JobResult] = []
+    todo_total = len(plan.jobs) - len(finished)
+    prog = progress_bar("experiment {task.description}", console, progress, field="info",
+                        transient=False, above=lambda: _finished_table(ran, todo_total))
+    with prog:
+        bar = prog.add_task(label, total=len(plan.jobs), info="")
+        for stage in plan.stages:
+            todo = []
+            for j in stage:
+                if is_done(j):
+                    results.append(JobResult(j, ok=True, seconds=0.0, skipped=True))
+                    prog.advance(bar)
+                else:
+                    todo.append(j)
+            if failed:  # a later stage depends on the failed one
+                break
+            for r in be.map(run_job, todo):
+                results.append(r)
+                ran.append(r)
+                if r.ok:
+                    finished.add(r.job.path)
+                    write_index(plan, run_dir, finished, cache)
+                else:
+                    failed.append(r)
+                prog.advance(bar)
+                prog.update(bar, info=f"{r.job.name} {'ok' if r.ok else 'FAILED'} "
+                                      f"({r.seconds:.1f} s)")
+    return results, failed
 
 
 __all__ = ["DONE", "Backend", "ExpectedSplit", "ExperimentConfig", "ExperimentResult", "Job",

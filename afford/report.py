@@ -3,9 +3,10 @@
 :func:`run_report` rebuilds ``figures/*.png`` (with the CSV behind each), ``summary.md`` and
 ``summary.csv`` from the folder alone, so a copied or renamed folder works. It reads:
 
-* ``results.json``, the results index (:class:`ResultsIndex`) that ``afford experiment`` writes
-  once every job has finished: the seeds, the task experiences, and the folder of every job,
-  relative to the experiment folder;
+* ``results.json``, the results index (:class:`ResultsIndex`) that ``afford experiment`` keeps
+  up to date (rewritten atomically at its start and as each job finishes): the seeds, the task
+  experiences, the folder of every job, relative to the experiment folder, and ``pending``, the
+  job folders not finished yet (a report of an unfinished sweep names them and stops);
 * ``experiment.yaml``, the resolved experiment config: its name, representations, reference
   per task and expected splits (:class:`ReportConfig`; other keys are not read);
 * the job folders named by the index: ``learning_curve.csv`` and ``state_space.json`` of each
@@ -23,7 +24,8 @@ Results index (``results.json``; ``results.csv`` holds its ``train`` rows as a f
      "exploration" | "conditions" | "sparse" | "sparse_conditions":       # the latter two may be null
          {"kind": "simulate" | "conditions", "run_dir": "jobs/exploration", "params": {...}},
      "train": [{"task", "representation", "seed", "run_dir", "experiences",
-                "final_return", "states_visited", "splits"}, ...]}
+                "final_return", "states_visited", "splits"}, ...],     # finished train jobs
+     "pending": ["jobs/train/forage/acquired/seed-3", ...]}     # unfinished jobs; absent: none
 
 ``params`` are the job's parameters with paths inside the experiment written as
 ``{experiment}/...``; ``final_return`` and ``states_visited`` are the last evaluation point of
@@ -119,6 +121,8 @@ class ResultsIndex(StrictModel):
     sparse: JobEntry | None = None
     sparse_conditions: JobEntry | None = None
     train: list[TrainEntry]
+    #: the folders of the jobs not finished yet (written only when there are any)
+    pending: list[RunDir] = Field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -144,18 +148,31 @@ def _train_entry(exp_dir: Path, run: TrainRun) -> TrainEntry:
 
 def write_results_index(exp_dir: Path, seeds: Sequence[int], experiences: dict[str, int],
                         exploration: JobEntry, conditions: JobEntry, sparse: JobEntry | None,
-                        sparse_conditions: JobEntry | None, train: Sequence[TrainRun]) -> Path:
+                        sparse_conditions: JobEntry | None, train: Sequence[TrainRun],
+                        pending: Sequence[str] = (),
+                        cache: dict[TrainRun, TrainEntry] | None = None) -> Path:
     """Write ``results.csv`` and then ``results.json`` (each atomically) into ``exp_dir``; the
-    final numbers of each train run are read from its folder. Returns the ``results.json``."""
+    final numbers of each (finished) train run are read from its folder, once per run with a
+    ``cache``. ``pending``: the folders of the jobs not finished yet. Returns the
+    ``results.json``."""
     exp_dir = Path(exp_dir)
+    cache = {} if cache is None else cache
+    entries = []
+    for r in train:
+        if r not in cache:
+            cache[r] = _train_entry(exp_dir, r)
+        entries.append(cache[r])
     index = ResultsIndex(seeds=list(seeds), experiences=dict(experiences),
                          exploration=exploration, conditions=conditions, sparse=sparse,
-                         sparse_conditions=sparse_conditions,
-                         train=[_train_entry(exp_dir, r) for r in train])
+                         sparse_conditions=sparse_conditions, train=entries,
+                         pending=list(pending))
     cols = list(TrainEntry.model_fields)
     write_csv(exp_dir / RESULTS_CSV, cols,
               [[getattr(t, c) for c in cols] for t in index.train])
-    return write_json(exp_dir / RESULTS_JSON, index.model_dump(mode="json"))
+    data = index.model_dump(mode="json")
+    if not index.pending:  # a finished sweep's index is as it always was
+        del data["pending"]
+    return write_json(exp_dir / RESULTS_JSON, data)
 
 
 def read_results_index(exp_dir: Path) -> ResultsIndex:
@@ -163,8 +180,8 @@ def read_results_index(exp_dir: Path) -> ResultsIndex:
     or malformed)."""
     path = Path(exp_dir) / RESULTS_JSON
     if not path.is_file():
-        raise AffordError(f"{path}: not found; afford experiment writes it when every job has "
-                          f"finished (re-run it with --out {exp_dir}: finished jobs are skipped)")
+        raise AffordError(f"{path}: not found; afford experiment writes it when it starts "
+                          f"(run it with --out {exp_dir}: finished jobs are skipped)")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError) as e:
@@ -240,6 +257,11 @@ def run_report(exp_dir: Path, console: Console | None = None) -> Path:
     from the folder alone; print the summary table on ``console``. Returns ``summary.md``."""
     exp_dir = Path(exp_dir)
     index = read_results_index(exp_dir)
+    if index.pending:
+        n, shown = len(index.pending), ", ".join(index.pending[:3])
+        raise AffordError(f"{exp_dir}: the experiment is not finished: {n} job(s) missing "
+                          f"({shown}{', ...' if n > 3 else ''}); run afford experiment --out "
+                          f"{exp_dir} again to finish them (finished jobs are skipped)")
     cfg = read_report_config(exp_dir, index)
     train = {(t.task, t.representation, t.seed): t for t in index.train}
     figs = exp_dir / "figures"

@@ -308,3 +308,101 @@ def test_unknown_backend_fails_before_any_job(tmp_path: Path) -> None:
     with pytest.raises(AffordError, match="--backend"):
         run_experiment(cfg, tmp_path / "out", backend="cluster", progress=False)
     assert not (tmp_path / "out").exists()
+
+
+def _copy_run(tiny_run: tuple[Path, Path, ExperimentResult], to: Path) -> Path:
+    import shutil
+
+    shutil.copytree(tiny_run[1], to)
+    return to
+
+
+def test_an_interrupted_sweep_keeps_its_index(tiny_run: tuple[Path, Path, ExperimentResult],
+                                              tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl-C during a job: the index lists every finished job and what is pending, the job's
+    folder is gone (no empty jobs/conditions), and report says what is missing; a re-run
+    finishes the sweep with a live table of the jobs it ran and the same summary."""
+    import io
+
+    from rich.console import Console
+
+    import afford.learn_conditions
+
+    cfg_path, out, res = tiny_run
+    part = _copy_run(tiny_run, tmp_path / "part")
+    moved = {"jobs/conditions", "jobs/train/forage/expert/seed-1"}
+    for d in moved:
+        (part / d / DONE).unlink()
+
+    def interrupted(*args: Any, **kwargs: Any) -> Any:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(afford.learn_conditions, "run_learn_conditions", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(load_experiment(cfg_path), part, backend=SerialBackend(), progress=False)
+    assert not (part / "jobs" / "conditions").exists()
+    assert not [p.name for p in (part / "jobs").iterdir() if p.name.startswith(".")]
+    index = json.loads((part / "results.json").read_text())
+    assert set(index["pending"]) == moved
+    assert len(index["train"]) == len(res.plan.train) - 1
+    with open(part / "results.csv", newline="") as f:
+        assert len(list(csv.DictReader(f))) == len(res.plan.train) - 1
+    r = CliRunner().invoke(app, ["report", str(part)])
+    assert r.exit_code == 2, r.output
+    assert "the experiment is not finished: 2 job(s) missing (jobs/conditions, " \
+           "jobs/train/forage/expert/seed-1); run afford experiment --out" in " ".join(
+               r.output.split())
+    monkeypatch.undo()
+    screen = io.StringIO()
+    backend = CountingBackend()
+    again = run_experiment(load_experiment(cfg_path), part, backend=backend,
+                           console=Console(file=screen, force_terminal=True, width=160))
+    assert backend.count == 2 and again.ran == 2
+    shown = screen.getvalue()
+    assert "finished jobs: 2 run of 2" in shown
+    assert re.search(r"forage/expert/seed-1 +│ ok +│ +[\d.]+ │ +[\d.]+ │", shown), shown
+    assert json.loads((part / "results.json").read_text()) == \
+        json.loads((out / "results.json").read_text())  # no 'pending' once finished
+    assert (part / "summary.csv").read_bytes() == (out / "summary.csv").read_bytes()
+
+
+def test_a_finished_sweep_starts_no_backend(tiny_run: tuple[Path, Path, ExperimentResult],
+                                            tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    import afford.backends
+
+    def no_backend(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("a backend was made for a finished sweep")
+
+    done = _copy_run(tiny_run, tmp_path / "done")
+    monkeypatch.setattr(afford.backends, "make_backend", no_backend)
+    r = CliRunner().invoke(app, ["experiment", str(tiny_run[0]), "--out", str(done),
+                                 "--backend", "ray"])
+    assert r.exit_code == 0, r.output
+    assert "0 job(s) run" in r.output
+
+
+def test_the_wall_time_includes_the_backend_start(tiny_run: tuple[Path, Path, ExperimentResult],
+                                                  tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    import time
+
+    import afford.backends
+
+    def slow_start(*args: Any, **kwargs: Any) -> SerialBackend:
+        time.sleep(3.0)  # as Ray's start takes seconds
+        return SerialBackend()
+
+    part = _copy_run(tiny_run, tmp_path / "part")
+    (part / "jobs" / "train" / "forage" / "expert" / "seed-0" / DONE).unlink()
+    monkeypatch.setattr(afford.backends, "make_backend", slow_start)
+    t0 = time.perf_counter()
+    r = CliRunner().invoke(app, ["experiment", str(tiny_run[0]), "--out", str(part),
+                                 "--backend", "ray"])
+    elapsed = time.perf_counter() - t0
+    assert r.exit_code == 0, r.output
+    m = re.search(r"1 job\(s\) run, \d+ skipped \(finished earlier\); ([\d.]+) s wall",
+                  " ".join(r.output.split()))
+    assert m is not None, r.output
+    assert 3.0 <= float(m.group(1)) and float(m.group(1)) >= elapsed - 1.0, (m.group(1), elapsed)

@@ -225,9 +225,10 @@ class FailingBackend(SerialBackend):
             yield cast(R, JobResult(cast(Job, j), ok=False, seconds=0.0, error="boom"))
 
 
-def test_resume_rewrites_the_index_and_an_unfinished_run_leaves_none(
+def test_resume_rewrites_the_index_and_an_unfinished_run_lists_what_is_pending(
         small_run: tuple[Path, Path, ExperimentResult], copy_of: Path) -> None:
-    """While jobs are outstanding the folder has no index, so no stale report can be made."""
+    """While jobs are outstanding the index names them as pending, so no stale report can be
+    made: report says what is missing."""
     cfg_path, _, _ = small_run
     index = (copy_of / RESULTS_JSON).read_bytes()
     again = run_experiment(load_experiment(cfg_path), copy_of, backend="serial", progress=False)
@@ -235,8 +236,10 @@ def test_resume_rewrites_the_index_and_an_unfinished_run_leaves_none(
     with pytest.raises(AffordError, match="job.s. failed; first: .*boom"):
         run_experiment(load_experiment(cfg_path), copy_of, seeds=3, backend=FailingBackend(),
                        progress=False)
-    assert not (copy_of / RESULTS_JSON).exists() and not (copy_of / RESULTS_CSV).exists()
-    with pytest.raises(AffordError, match="not found"):
+    pending = read_results_index(copy_of).pending
+    assert pending and all(p.startswith("jobs/train/") and p.endswith("/seed-2")
+                           for p in pending)
+    with pytest.raises(AffordError, match=r"not finished: \d+ job\(s\) missing \(jobs/train/"):
         run_report(copy_of)
 
 
