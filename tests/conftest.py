@@ -1,7 +1,9 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -33,6 +35,26 @@ def small_log(tmp_path_factory: pytest.TempPathFactory, foraging: WorldConfig) -
     d = tmp_path_factory.mktemp("small_log")
     run_simulate(foraging, EXPLORE, d, experiences=150, seed=3, progress=False)
     return d
+
+
+@pytest.fixture
+def sigint_raises() -> Iterator[None]:
+    """SIGINT raises KeyboardInterrupt during the test, whatever the disposition pytest started
+    with. A background job of a non-interactive shell (``pytest &`` in a script, a CI step,
+    ``nohup``) starts with SIGINT *ignored*, and afford's log writer keeps an ignored SIGINT
+    ignored (afford/logs/writer.py), so a test that sends itself SIGINT would see nothing."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` of a child process a test interrupts with SIGINT: the default disposition
+    (so Python in the child raises KeyboardInterrupt), not the ignored one pytest may have
+    inherited (see :func:`sigint_raises`)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def afford_command() -> list[str]:

@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import ENGINE_UNDER_SIGNAL  # noqa: E402
+from conftest import ENGINE_UNDER_SIGNAL, default_sigint  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CLI = [sys.executable, "-m", "afford.cli"]
@@ -536,7 +536,8 @@ def test_fuzz_replay_on_every_case(base: Base, tmp_path: Path) -> None:
 
 # ------------------------------------------------------------------------------ signals
 def _signal_run(args: list[str], log: Path, sig: int, delay: float) -> tuple[int, str]:
-    p = subprocess.Popen(args, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+    p = subprocess.Popen(args, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+                         preexec_fn=default_sigint)  # not the ignored SIGINT of a background job
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not any(
             q.exists() for q in [log, *log.parent.parent.glob(f".{log.parent.name}.tmp-*/"

@@ -392,19 +392,34 @@ def test_trajectory_only_with_its_experience(tmp_path: Path, small_log: Path) ->
 
 
 @pytest.mark.skipif(os.name != "posix", reason="signals")
-def test_a_signal_only_sets_a_flag(tmp_path: Path, small_log: Path) -> None:
+def test_a_signal_only_sets_a_flag(tmp_path: Path, small_log: Path, sigint_raises: None) -> None:
     e1, e2, e3 = _experiences(small_log)
     p = tmp_path / "sig.mcap"
     with pytest.raises(KeyboardInterrupt):
         with LogWriter(p) as w:
             w.experience(e1)
-            os.kill(os.getpid(), signal.SIGINT)  # the handler runs here and only sets a flag
-            time.sleep(0.01)
+            # os.kill runs the (Python) handler before it returns; the handler only sets a flag
+            os.kill(os.getpid(), signal.SIGINT)
             w.trajectory(e2.episode, e2.step, e2.action, [(0.0, 1.0, 2.0, 0.0)])  # raises
             w.experience(e2)
     log = read_log(p)  # finished: strict reading passes
     assert log.experiences == [e1] and log.trajectories == []
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+@pytest.mark.slow  # a pytest in a subprocess: 34 s on the loaded 2-core machine
+@pytest.mark.skipif(os.name != "posix", reason="signals")
+def test_the_signal_test_passes_in_a_background_job(tmp_path: Path) -> None:
+    """The README's test command run as a background job (``pytest &`` in a script, nohup, a
+    CI step) starts with SIGINT ignored, which the writer keeps: the signal test above failed
+    there with 'DID NOT RAISE KeyboardInterrupt' and passed in a terminal."""
+    test = f"{Path(__file__).resolve()}::test_a_signal_only_sets_a_flag"
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test],
+                       capture_output=True, text=True, timeout=300,
+                       cwd=tmp_path, preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                     signal.SIG_IGN))
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    assert "1 passed" in r.stdout
 
 
 # ---------------------------------------------------------------------------- snapshots
