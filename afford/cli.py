@@ -76,7 +76,7 @@ class _Group(TyperGroup):
 
 
 # Plain (click-style) help and usage errors: Rich's help formatter alone costs ~0.1 s of imports.
-app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
+app = typer.Typer(cls=_Group, no_args_is_help=True,
                   pretty_exceptions_enable=False, rich_markup_mode=None, help=HELP)
 config_app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                          help="List the shipped configs or print one (to copy and edit).")

@@ -67,6 +67,23 @@ def test_version() -> None:
     assert r.output == f"afford {afford.__version__}\n"
 
 
+def test_shell_completion(tmp_path: Path) -> None:
+    """--install-completion / --show-completion, and completion itself (click's protocol)."""
+    import subprocess
+
+    from conftest import afford_command, cli_env
+
+    r = runner.invoke(app, ["--help"])
+    assert "--install-completion" in r.output and "--show-completion" in r.output
+    for words, cword, want in (("afford sim", "1", "simulate"),
+                               ("afford simulate --wo", "2", "--world")):
+        env = {**cli_env(), "_AFFORD_COMPLETE": "complete_bash", "COMP_WORDS": words,
+               "COMP_CWORD": cword}
+        p = subprocess.run(afford_command(), capture_output=True, text=True, env=env,
+                           cwd=tmp_path, timeout=120)
+        assert p.returncode == 0 and p.stdout.split() == [want], (p.stdout, p.stderr)
+
+
 def test_help_lists_every_command() -> None:
     r = runner.invoke(app, ["--help"])
     assert r.exit_code == 0

@@ -170,6 +170,16 @@ def test_version_has_one_source() -> None:
     assert version("afford") == afford.__version__
 
 
+def test_license_file_and_classifiers() -> None:
+    """The metadata says MIT: the LICENSE file ships with it (PEP 639 license-files)."""
+    project = _pyproject()["project"]
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License\n")
+    classifiers = project["classifiers"]
+    assert "Programming Language :: Python :: 3.11" in classifiers
+    assert not [c for c in classifiers if c.startswith("License ::")]  # PEP 639: the expression
+
+
 def test_console_script() -> None:
     assert _pyproject()["project"]["scripts"] == {"afford": "afford.cli:run"}
     from afford.cli import app, run
@@ -184,7 +194,7 @@ def test_console_script() -> None:
 def test_wheel_ships_the_configs(tmp_path: Path) -> None:
     src = tmp_path / "src"  # a copy: an in-tree build would leave build/ in the checkout
     src.mkdir()
-    for name in ("pyproject.toml", "README.md"):
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
         shutil.copy(ROOT / name, src / name)
     for name in ("afford", "configs"):
         shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__"))
@@ -196,6 +206,7 @@ def test_wheel_ships_the_configs(tmp_path: Path) -> None:
     names = zipfile.ZipFile(wheel).namelist()
     for name in shipped_configs():
         assert f"afford/_configs/{name}" in names
+    assert [n for n in names if n.endswith(".dist-info/licenses/LICENSE")]
     # Installed without dependencies into a fresh venv: resources and the light commands work
     # from there (no gymnasium/numpy/pydantic needed for them).
     env_dir = tmp_path / "venv"
