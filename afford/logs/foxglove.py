@@ -41,6 +41,9 @@ records (``id`` plus properties and pose ``x``, ``y``, ``angle``) and optionally
 ``picked`` / ``dropped`` / other kinds; and ``WorldKind.drawing`` (a
 :class:`~afford.worlds.drawing.Drawing`) for the scene. A world without a drawing still gets
 ``/foxglove/tf`` and ``/foxglove/log``.
+
+Size: over 420 lines (the three channels' encoders, the scene's entity bytes and the reader
+share the channel constants, the units and the run clock; split, they would import each other).
 """
 
 from __future__ import annotations
