@@ -333,29 +333,22 @@ class _Replay:
 
 
 def recording_id(log_path: Path) -> str:
-    """The Rerun recording id of a replay of the log ``log_path``: one per run, stable across
-    replays.
-
-    Derived from the log's resolved path (a UUID 5 of its ``file://`` URI; a run folder's log
-    is ``RUN/experiences.mcap``), so the replays of two runs never share an id (and the viewer
-    never merges them into one recording), even where the folder names are alike (every
-    experiment job folder is ``seed-N``), while a replay made again of the same run is the same
-    recording."""
+    """The Rerun recording id of a replay of ``log_path``: a UUID 5 of the log's resolved path
+    (``RUN/experiences.mcap``), so two runs never share one (the viewer would merge them: every
+    experiment job folder is ``seed-N``) while replays of one run are one recording."""
     uri = Path(log_path).resolve().as_uri()
     return f"afford-replay-{uuid.uuid5(uuid.NAMESPACE_URL, uri)}"
 
 
 def recording_name(log_path: Path) -> str:
-    """The name the viewer shows for a replay of ``log_path``: its run folder's name (a bare
-    log's file name), for a run in an experiment the path below the ``jobs/`` folder
-    (``train/forage/acquired/seed-0``)."""
+    """The viewer's name of a replay: the run folder's name (a bare log's file name), for a run
+    in an experiment the path below ``jobs/`` (``train/forage/acquired/seed-0``)."""
     path = Path(log_path).resolve()
     if path.name != "experiences.mcap":
         return path.name
     parts = path.parent.parts
-    if "jobs" in parts[:-1]:
-        return "/".join(parts[len(parts) - parts[::-1].index("jobs"):])
-    return parts[-1]
+    return "/".join(parts[len(parts) - parts[::-1].index("jobs"):]) if "jobs" in parts[:-1] \
+        else parts[-1]
 
 
 def run_replay(run: Path | str, out: Path | None = None, spawn: bool = False,
