@@ -23,6 +23,7 @@ import errno
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from functools import cache, wraps
 from pathlib import Path
@@ -75,7 +76,7 @@ class _Group(TyperGroup):
 
 
 # Plain (click-style) help and usage errors: Rich's help formatter alone costs ~0.1 s of imports.
-app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
+app = typer.Typer(cls=_Group, no_args_is_help=True,
                   pretty_exceptions_enable=False, rich_markup_mode=None, help=HELP)
 config_app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                          help="List the shipped configs or print one (to copy and edit).")
@@ -268,7 +269,6 @@ def simulate(
     _choice("--policy", policy, POLICIES)
     _at_least("--experiences", experiences, 1, MAX_LOG_EXPERIENCES)
     _at_least("--seed", seed, 0, MAX_SEED)
-    run_dir = _run_dir(out, force, "simulate")
     _warnings_to_console()
     from afford.simulate import exploration_task, outcome_table, run_simulate
     from afford.tasks import load_task
@@ -276,6 +276,7 @@ def simulate(
 
     world_cfg = load_world_config(_config(world, DEFAULT_WORLD))
     task_cfg = load_task(_config(task, exploration_task(world_cfg)), kind_of(world_cfg))
+    run_dir = _run_dir(out, force, "simulate")  # the inputs first, then the output
 
     summary = run_simulate(world_cfg, task_cfg, run_dir, experiences=experiences, seed=seed,
                            policy=policy, console=_console(), force=force, foxglove=foxglove)
@@ -304,11 +305,17 @@ def learn_conditions(
     """Learn outcome predictors and indicators (affordances and goals) from experience logs."""
     _at_least("--seed", seed, 0, MAX_SEED)
     _warnings_to_console()
-    from afford.learn_conditions import check_out, load_ga_config, run_learn_conditions
+    from afford.learn_conditions import (
+        check_logs,
+        check_out,
+        load_ga_config,
+        run_learn_conditions,
+    )
     from afford.logs import resolve_log_path
 
     cfg = load_ga_config(_config(ga, DEFAULT_GA))
     resolved = [resolve_log_path(p) for p in logs]
+    check_logs(resolved, salvage)  # the inputs first, then the outputs
     out_path = _path("--out", out) or resolved[0].parent / "conditions.yaml"
     check_out(out_path, force)
     run_learn_conditions(cfg, logs, out_path, seed=seed, convergence=convergence,
@@ -342,7 +349,6 @@ def train_policy(
     """Learn a task policy online over an internal state space, splitting states where needed."""
     _at_least("--experiences", experiences, 1, MAX_TASK_EXPERIENCES)
     _at_least("--seed", seed, 0, MAX_SEED)
-    run_dir = _run_dir(out, force, "train")
     _warnings_to_console()
     from afford.tasks import load_task
     from afford.worlds import kind_of, load_world_config
@@ -356,6 +362,7 @@ def train_policy(
     from afford.train_policy import check_representation, run_train_policy
 
     check_representation(representation, world_cfg, conditions)
+    run_dir = _run_dir(out, force, "train")  # the inputs first, then the output
     run_train_policy(world_cfg, task_cfg, run_dir, representation=representation,
                      conditions=conditions, experiences=experiences, seed=seed,
                      console=_console(), force=force)
@@ -413,6 +420,7 @@ def experiment(
                              "ray://HOST:PORT; default: a local Ray instance)")] = None,
 ) -> None:
     """The paper's comparison: all representations x seeds, figures and a summary table."""
+    started = time.perf_counter()  # the wall time printed at the end includes Ray's start
     _choice("--backend", backend, BACKENDS)
     _at_least("--workers", workers, 1, MAX_WORKERS)
     _at_least("--seeds", seeds, 1, MAX_SEEDS)
@@ -442,17 +450,14 @@ def experiment(
 
         def go(be: object) -> None:
             run_experiment(cfg, run_dir, workers=workers, seeds=seeds, full=full,
-                           console=_console(), backend=be)
+                           console=_console(), backend=be, started=started)
     if backend != "ray":
         go(backend)
         return
     from afford.backends import make_backend
 
-    be = make_backend("ray", workers, address)  # connects (bounded) before anything is written
-    try:
-        go(be)
-    finally:
-        be.close()
+    # made only when a job is left to run, and then (bounded) before anything is written
+    go(lambda: make_backend("ray", workers, address))
 
 
 @app.command()

@@ -3,6 +3,7 @@ errors with exit status 2 that leave the disk untouched."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -64,6 +65,23 @@ def test_version() -> None:
     r = runner.invoke(app, ["--version"])
     assert r.exit_code == 0
     assert r.output == f"afford {afford.__version__}\n"
+
+
+def test_shell_completion(tmp_path: Path) -> None:
+    """--install-completion / --show-completion, and completion itself (click's protocol)."""
+    import subprocess
+
+    from conftest import afford_command, cli_env
+
+    r = runner.invoke(app, ["--help"])
+    assert "--install-completion" in r.output and "--show-completion" in r.output
+    for words, cword, want in (("afford sim", "1", "simulate"),
+                               ("afford simulate --wo", "2", "--world")):
+        env = {**cli_env(), "_AFFORD_COMPLETE": "complete_bash", "COMP_WORDS": words,
+               "COMP_CWORD": cword}
+        p = subprocess.run(afford_command(), capture_output=True, text=True, env=env,
+                           cwd=tmp_path, timeout=120)
+        assert p.returncode == 0 and p.stdout.split() == [want], (p.stdout, p.stderr)
 
 
 def test_help_lists_every_command() -> None:
@@ -169,6 +187,11 @@ MISTAKES: list[tuple[list[str], str]] = [
     (["train-policy", "--representation", "expert", "--task", "badtask.yaml"],
      "badtask.yaml: key 'rewards.0.event'"),
     (["simulate", "--task", "badtask.yaml"], "badtask.yaml: key 'rewards.0.event'"),
+    # a task of another world: foraging has no reward of its own (a run paying 0 throughout)
+    (["train-policy", "--representation", "expert", "--task", "tasks/minigrid-doorkey"],
+     "minigrid-doorkey.yaml: key 'rewards.0.event': the foraging world has no reward of its "
+     "own, so event 'world' never fires; expected one of ['picked', 'dropped', 'action']"),
+    (["simulate", "--task", "tasks/minigrid-explore"], "the foraging world has no reward"),
     (["train-policy", "--representation", "acquired"], "--conditions"),
     (["learn-conditions", "nolog.mcap"], "nolog.mcap"),
     (["learn-conditions", "folder", "--seed", "-1"], "--seed: expected an integer >= 0"),
@@ -182,6 +205,13 @@ MISTAKES: list[tuple[list[str], str]] = [
     (["experiment", "--seeds", "100000"], "--seeds: expected an integer <= 1000"),
     (["experiment", "--workers", "100000"], "--workers: expected an integer <= "),
     (["learn-conditions", "run"], "run/conditions.yaml: already exists; use --force"),
+    # the inputs are checked before the outputs: a file that is no log, beside a conditions.yaml
+    (["learn-conditions", "run/config.yaml"], "run/config.yaml: not an MCAP file"),
+    (["learn-conditions", "run", "folder"], "folder: not a run folder"),
+    (["train-policy", "--representation", "expert", "--world", "bad.yaml", "--out", "run"],
+     "bad.yaml"),
+    (["train-policy", "--representation", "nope", "--out", "run"], "representation: expected"),
+    (["simulate", "--task", "badtask.yaml", "--out", "run"], "badtask.yaml: key 'rewards.0.event'"),
     (["learn-conditions", "run", "--out", "folder"], "--out folder: expected a file name"),
     (["learn-conditions", "run", "--out", "afile/c.yaml"], "afile is a file"),
     (["learn-conditions"], "Missing argument 'LOGS'"),
@@ -200,7 +230,8 @@ MISTAKES: list[tuple[list[str], str]] = [
 
 @pytest.mark.parametrize(("args", "message"), MISTAKES, ids=[" ".join(a) for a, _ in MISTAKES])
 def test_mistakes_are_one_line_errors_and_write_nothing(
-        args: list[str], message: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        args: list[str], message: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        small_log: Path) -> None:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "bad.yaml").write_text(BAD_WORLD)
     (tmp_path / "badtask.yaml").write_text(BAD_TASK)
@@ -208,8 +239,9 @@ def test_mistakes_are_one_line_errors_and_write_nothing(
     (tmp_path / "afile").write_text("x")
     (tmp_path / "notes").mkdir()
     (tmp_path / "notes" / "todo.txt").write_text("not a run")
-    (tmp_path / "run").mkdir()  # looks like a run folder: the checks come before any reading
-    for name in ("experiences.mcap", "conditions.yaml", "replay.rrd"):
+    (tmp_path / "run").mkdir()  # a run folder: the inputs are checked, then the outputs
+    shutil.copy(small_log / "experiences.mcap", tmp_path / "run" / "experiences.mcap")
+    for name in ("conditions.yaml", "replay.rrd", "config.yaml"):
         (tmp_path / "run" / name).write_text("x")
     before = _listing(tmp_path)
     r = runner.invoke(app, args)

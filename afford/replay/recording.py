@@ -11,9 +11,9 @@ need the whole run and are sent at the end. The rows are the ones the whole-log 
 
 The sinks are a temporary file next to the output (renamed to the output at the end, so a failed
 replay never leaves a half-written ``replay.rrd``; written through a pipe, :mod:`.rrdpipe`, so a
-full disk is one line naming the output) and, with ``--connect``, a running viewer. A
-progress bar (rich, transient; off with ``progress=False``) counts the experiences replayed.
-"""
+full disk is one line naming the output) and, with ``--connect``, a running viewer. A progress
+bar (rich, transient; off with ``progress=False``) counts the experiences replayed; the
+recording's id and name are :mod:`.ids`'s (one recording per run)."""
 
 from __future__ import annotations
 
@@ -31,6 +31,7 @@ from rich.progress import Progress
 from afford.errors import AffordError, LogError
 from afford.logs import TOPIC_EPISODE, TOPIC_EXPERIENCE, Log
 from afford.progress import progress_bar
+from afford.replay.ids import recording_id, recording_name
 from afford.replay.inputs import RunInputs, default_out, open_run, parse_episodes
 from afford.replay.rrdpipe import RrdPipe
 from afford.replay.timeline import (
@@ -157,28 +158,22 @@ class _Batch:
     def send(self, rec: Any) -> None:
         import rerun as rr
 
-        from afford.replay.senders import (
-            TRAJECTORY_RADIUS,
-            indexes,
-            send_poses,
-            send_shapes,
-            send_text,
-        )
+        from afford.replay import senders as sd
 
-        send_shapes(rec, "world/objects", self.objects)
-        send_shapes(rec, "world/robot/held", self.held)
-        send_shapes(rec, "world/trajectory", self.trajectory, radius=TRAJECTORY_RADIUS)
+        sd.send_shapes(rec, "world/objects", self.objects)
+        sd.send_shapes(rec, "world/robot/held", self.held)
+        sd.send_shapes(rec, "world/trajectory", self.trajectory, radius=sd.TRAJECTORY_RADIUS)
         for parts in (self.poses, self.pose_ends):
             if parts:
-                send_poses(rec, "world/robot", Poses(
+                sd.send_poses(rec, "world/robot", Poses(
                     sim=np.concatenate([p.sim for p in parts]),
                     xy=np.vstack([p.xy for p in parts]),
                     theta=np.concatenate([p.theta for p in parts]),
                     exp=None if parts[0].exp is None else np.concatenate([p.exp for p in parts])))
-        send_text(rec, "log/experiences", self.experience_log)
-        send_text(rec, "log/episodes", self.episode_log)
+        sd.send_text(rec, "log/experiences", self.experience_log)
+        sd.send_text(rec, "log/episodes", self.episode_log)
         for path, chunks in self.series.items():
-            rec.send_columns(path, indexes=indexes(np.concatenate([c[0] for c in chunks]),
+            rec.send_columns(path, indexes=sd.indexes(np.concatenate([c[0] for c in chunks]),
                                                    np.concatenate([c[1] for c in chunks])),
                              columns=rr.Scalars.columns(
                                  scalars=np.concatenate([c[2] for c in chunks])))
@@ -371,10 +366,10 @@ def run_replay(run: Path | str, out: Path | None = None, spawn: bool = False,
             bar = prog.add_task("replay", total=total, stage="replaying the log")
             pump = RrdPipe(tmp, out)
             sinks, viewer_msgs = _sinks(pump.sink, url, host, port)
-            rec = rr.RecordingStream("afford", recording_id=f"afford-replay-{inp.run_dir.name}")
+            rec = rr.RecordingStream("afford", recording_id=recording_id(inp.log.path))
             try:
                 rec.set_sinks(*sinks)
-                rec.send_recording_name(inp.run_dir.name)
+                rec.send_recording_name(recording_name(inp.log.path))
                 replay = _Replay(inp, rec, keep, prog, bar, pump.check)
                 with warnings.catch_warnings(record=True) as said:  # the reader's, shown below
                     warnings.simplefilter("always")
