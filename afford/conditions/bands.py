@@ -257,6 +257,38 @@ BAND_MAX_SHARE = 0.5
 LAPSE = 0.01
 
 
+#: Elements per block of the logistic grid's work arrays (8 MiB of float64 each): the grid has
+#: 81 x 48 cells per reading, so whole-grid arrays cost ~31 KB per reading (3 GB at 100k
+#: experiences, issue 20); blocks over the grid keep the memory flat and every cell's value
+#: bit for bit what the whole-grid arrays gave (same element operations, each cell's sum over
+#: the readings is the same contiguous reduction).
+LL_BLOCK = 1 << 20
+
+
+def _log_likelihoods(u: np.ndarray, cf: np.ndarray, centres: np.ndarray, scales: np.ndarray
+                     ) -> np.ndarray:
+    """``ll[i, j]``: the log-likelihood of the lapse-logistic model with centre ``centres[i]``
+    and scale ``scales[j]`` over the readings ``u`` with outcomes ``cf``, computed in blocks of
+    at most :data:`LL_BLOCK` elements (or one row of the readings)."""
+    ll = np.empty((centres.size, scales.size))
+    rows = max(1, LL_BLOCK // max(u.size, 1))  # (centre, scale) cells per block
+    per = max(1, rows // scales.size)  # centres per block when whole scale rows fit
+    if rows >= scales.size:
+        for i0 in range(0, centres.size, per):
+            c = centres[i0:i0 + per]
+            z = (u[None, None, :] - c[:, None, None]) / scales[None, :, None]
+            p = LAPSE + (1 - 2 * LAPSE) / (1 + np.exp(-np.clip(z, -50, 50)))
+            ll[i0:i0 + per] = (cf * np.log(p) + (1 - cf) * np.log1p(-p)).sum(axis=2)
+        return ll
+    for i, c0 in enumerate(centres):
+        d = u - c0
+        for j0 in range(0, scales.size, rows):
+            z = d[None, :] / scales[j0:j0 + rows, None]
+            p = LAPSE + (1 - 2 * LAPSE) / (1 + np.exp(-np.clip(z, -50, 50)))
+            ll[i, j0:j0 + rows] = (cf * np.log(p) + (1 - cf) * np.log1p(-p)).sum(axis=1)
+    return ll
+
+
 def logistic_band(u: np.ndarray, c: np.ndarray, v: float, band_tau: float, min_samples: int
                   ) -> Band | None:
     """The band ``centre +- s * logit(band_tau)`` of the maximum-likelihood logistic model
@@ -274,9 +306,7 @@ def logistic_band(u: np.ndarray, c: np.ndarray, v: float, band_tau: float, min_s
     scales = np.geomspace(span / 1e5, span / 2, 48)
     for _ in range(4):  # widen the centre grid while the best centre is on its edge
         centres = v + np.linspace(-r, r, 81)
-        z = (u[None, None, :] - centres[:, None, None]) / scales[None, :, None]
-        p = LAPSE + (1 - 2 * LAPSE) / (1 + np.exp(-np.clip(z, -50, 50)))
-        ll = (cf * np.log(p) + (1 - cf) * np.log1p(-p)).sum(axis=2)
+        ll = _log_likelihoods(u, cf, centres, scales)
         ic, js = np.unravel_index(int(np.argmax(ll)), ll.shape)
         if 0 < ic < centres.size - 1:
             break
