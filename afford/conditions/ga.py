@@ -35,7 +35,7 @@ from pydantic import Field, model_validator
 from afford.conditions.features import FeatureSpace
 from afford.conditions.problem import Genome, Problem, canon_rule, is_relational, to_test
 from afford.conditions.rules import UNDETERMINED, Rule, RuleList
-from afford.conditions.search import cover_list, polish, targeted_cover
+from afford.conditions.search import cover_list, polish, prune, targeted_cover
 from afford.config import StrictModel, key_error
 
 
@@ -289,16 +289,41 @@ def evolve(X: np.ndarray, y: Sequence[Any] | np.ndarray, config: GAConfig,
         return GAResult(RuleList((), default, space), 0.0, 0, [])
 
     p = Problem(X, yi, len(classes), space, config, tau, rng)
-    best, fit, gen, history = _search(p)
-    final = best
-    labels = p.evaluate(final)[1]
+    best, _, gen, history = _search(p)
+    final = _final(p, best)
+    fit, labels = p.evaluate(final)
+    return GAResult(to_rule_list(final, labels), fit, gen, history)
+
+
+def _final(p: Problem, polished: Genome) -> Genome:
+    """The rule list :func:`evolve` returns, with its guarantees (issue 21):
+
+    - its fitness is at least the empty list's, the polished best's and the best evaluated
+      list's (with ``significance > 0``: the best evaluated list once polished, since the
+      significance rule deliberately gives up training fitness for a boolean test);
+    - pruning is the last step, so no rule or test can be removed without lowering the
+      fitness, and in particular no rule's removal leaves every training prediction as it is
+      (such a removal keeps the data term and saves the rule's penalty)."""
+
+    def fitness(g: Genome) -> float:
+        return p.evaluate(g)[0]
+
+    cands = [polished, ()]
+    seen = p.best_seen
+    if fitness(seen) > fitness(polished) + 1e-12:
+        cands.append(polish(p, seen))
+        if p.cfg.significance <= 0:
+            cands.append(seen)
+    final = max(cands, key=fitness)  # the first of equals: the polished best
     if final and len(final[-1]) == 1 and p.kinds[final[-1][0][0]] == "bool" \
             and final[-1][0][2] == 0.0:
         # "...; !b -> l1; otherwise -> l2" reads better as "...; b -> l2; otherwise -> l1"
+        # (the same fitness unless b is missing somewhere: then it stays)
         f = final[-1][0][0]
-        final = final[:-1] + (((f, "==", 1.0),),)
-        fit, labels = p.evaluate(final)
-    return GAResult(to_rule_list(final, labels), fit, gen, history)
+        flipped = final[:-1] + (((f, "==", 1.0),),)
+        if fitness(flipped) >= fitness(final) - 1e-12:
+            final = flipped
+    return prune(p, final)
 
 
 def _search(p: Problem) -> tuple[Genome, float, int, list[float]]:

@@ -110,6 +110,10 @@ class Problem:
         self._tmask: dict[GTest, np.ndarray] = {}
         self._rmask: dict[GRule, np.ndarray] = {}
         self._fit: dict[Genome, tuple[float, tuple[int, ...]]] = {}
+        #: the fittest rule list evaluated so far (first of equals) and its fitness: what
+        #: :func:`afford.conditions.ga.evolve` compares its result with (issue 21)
+        self.best_seen: Genome = ()
+        self.best_seen_fit = -np.inf
 
     # -- masks and fitness --------------------------------------------------------------------
     def test_mask(self, t: GTest) -> np.ndarray:
@@ -182,6 +186,8 @@ class Problem:
         labels.append(lab)
         fit = total / max(self.n, 1) - self.penalty(g)
         out = (fit, tuple(labels))
+        if fit > self.best_seen_fit:
+            self.best_seen, self.best_seen_fit = g, fit
         self._fit[g] = out
         return out
 

@@ -87,18 +87,34 @@ def best_rule(p: Problem, free: np.ndarray, target: int, width: int,
     lits = literals(p, free, sample)
     if not lits:
         return None
-    L = np.stack([p.test_mask(t) for t in lits]) & free
-    Lf = L.astype(np.float32)  # counts as matrix-vector products (exact below 2^24 samples)
+    # the literals' masks on the free samples as packed bits, one row per literal: counts are
+    # popcounts (exact; 1 bit per sample and literal, not the 5 bytes of a boolean and a float32
+    # matrix, and no BLAS call, whose threads spin on a loaded machine: issue 20)
+    nbytes, words = -(-p.n // 8), -(-p.n // 64)
+    L = np.zeros((len(lits), words * 8), dtype=np.uint8)
+    for i, t in enumerate(lits):
+        L[i, :nbytes] = np.packbits(p.test_mask(t) & free)
+    L64 = L.view(np.uint64)
     pos = p.ymask[target] & free
     beam: list[tuple[GRule, np.ndarray]] = [((), free)]
     best: tuple[float, int, GRule] | None = None
     jitter = p.rng.random(len(lits)) * 1e-9
+
+    def count(m: np.ndarray) -> np.ndarray:
+        """Samples of ``m`` each literal passes, as float32 (the scores' arithmetic)."""
+        mp = np.zeros(words * 8, dtype=np.uint8)
+        mp[:nbytes] = np.packbits(m)
+        return np.bitwise_count(L64 & mp.view(np.uint64)).sum(axis=1).astype(np.float32)
+
+    def lit_mask(li: int) -> np.ndarray:
+        return np.unpackbits(L[li], count=p.n).view(bool)
+
     for _ in range(p.cfg.max_tests):
         seen: set[GRule] = set()
         cand: list[tuple[float, int, GRule, np.ndarray]] = []
         for rule, m in beam:
-            n = Lf @ m.astype(np.float32)
-            k = Lf @ (m & pos).astype(np.float32)
+            n = count(m)
+            k = count(m & pos)
             sc = (k + 1.0) / (n + 2.0) + jitter
             order = np.argsort(-(sc + 1e-7 * n / max(p.n, 1)), kind="stable")
             taken = 0
@@ -109,7 +125,7 @@ def best_rule(p: Problem, free: np.ndarray, target: int, width: int,
                 if r in seen:
                     continue
                 seen.add(r)
-                cand.append((float(sc[li]), int(n[li]), r, L[li] & m))
+                cand.append((float(sc[li]), int(n[li]), r, lit_mask(li) & m))
                 taken += 1
                 if taken >= width:
                     break
