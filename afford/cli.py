@@ -88,7 +88,7 @@ BACKENDS = ("local", "serial", "ray")  # as afford.backends.BACKENDS (tests chec
 
 #: Ranges of the numeric options (as the config models' bounds: afford.experiment).
 MAX_SEED = 2**63 - 1
-MAX_LOG_EXPERIENCES = 1_000_000  # simulate
+MAX_LOG_EXPERIENCES = 10_000_000  # simulate: ~528 bytes of log per experience (README, Memory)
 MAX_TASK_EXPERIENCES = 100_000  # train-policy
 MAX_SEEDS = 1000
 MAX_WORKERS = 256

@@ -166,3 +166,13 @@ def test_relational_categorical_equality() -> None:
         RuleListClassifier(relations=[(0, 7)]).fit(X, y)
     with pytest.raises(ValueError, match="same categories|numeric or two categorical"):
         RuleListClassifier(relations=[(0, 2)]).fit(X, y, categorical=[0, 1])
+
+
+def test_a_saturated_default_fit_grows() -> None:
+    """Issue 20: a fit that fills max_rules with training errors left is repeated larger (the
+    6-bit multiplexer needs 4 rules; 2 are allowed at first). bench/grow.py: the 20-bit one."""
+    X, y = multiplexer(2)
+    clf = RuleListClassifier(max_rules=2, init_rules=1, random_state=0).fit(X, y)
+    assert clf.max_rules_ >= 4 and clf.score(X, y) == 1.0
+    fixed = RuleListClassifier(max_rules=2, init_rules=1, random_state=0, grow=0).fit(X, y)
+    assert fixed.max_rules_ == 2 and fixed.rule_list_.n_rules <= 2 and fixed.score(X, y) < 1.0

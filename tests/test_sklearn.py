@@ -58,7 +58,8 @@ def test_cross_val_score_and_grid_search() -> None:
     y = np.concatenate([y] * 4)
     scores = cross_val_score(RuleListClassifier(random_state=0), X, y, cv=3)
     assert scores.shape == (3,) and scores.min() == 1.0
-    grid = GridSearchCV(RuleListClassifier(**FAST), {"max_tests": [1, 3]}, cv=3).fit(X, y)
+    # grow=0: the sizes compared are the sizes used (a default fit grows a saturated list)
+    grid = GridSearchCV(RuleListClassifier(**FAST, grow=0), {"max_tests": [1, 3]}, cv=3).fit(X, y)
     assert grid.best_params_ == {"max_tests": 3}
     assert grid.best_estimator_.rule_list_.n_rules >= 1
     pipe = make_pipeline(FunctionTransformer(), RuleListClassifier(**FAST)).fit(X, y)

@@ -4,7 +4,7 @@ It keeps scikit-learn's estimator contract without depending on scikit-learn (an
 extra, ``pip install afford[sklearn]``): every parameter is an explicit keyword of ``__init__``
 stored unchanged, ``get_params`` / ``set_params`` / ``clone`` work, ``fit`` returns ``self``
 and sets the fitted attributes ``classes_``, ``n_features_in_``, ``rule_list_``, ``fitness_``,
-``n_generations_``; input is validated with scikit-learn's error messages; ``random_state``
+``n_generations_`` (of the last fit), ``max_rules_`` / ``max_tests_`` (the sizes it grew to); input is validated with scikit-learn's error messages; ``random_state``
 (an int, None or a ``numpy.random.Generator``) is never mutated: a Generator is copied, so every
 ``fit`` with the same object gives the same rules. With scikit-learn installed the estimator
 passes ``sklearn.utils.estimator_checks.check_estimator`` (tests/test_sklearn.py) and works in
@@ -29,6 +29,31 @@ from afford.conditions.ga import GAConfig, evolve
 from afford.conditions.rules import UNDETERMINED
 
 _GA_PARAMS = tuple(GAConfig.model_fields)
+
+
+#: growth rounds of a default fit: the 20-bit multiplexer needs one (16 rules of 5 tests, from
+#: max_rules 10 / max_tests 4; bench/grow.py), a second leaves room for harder problems
+GROW_ROUNDS = 2
+MAX_GROW_ROUNDS = 10
+
+
+def _saturated(rl: Any, config: GAConfig) -> bool:
+    """Does the rule list fill ``max_rules`` or one of its rules ``max_tests``?"""
+    return rl.n_rules >= config.max_rules or \
+        any(len(r.tests) >= config.max_tests for r in rl.rules)
+
+
+def _grown(config: GAConfig) -> GAConfig | None:
+    """Twice the rules and one more test per rule (GAConfig's bounds); None at the bounds."""
+    hi_rules = GAConfig.model_fields["max_rules"].metadata
+    hi_tests = GAConfig.model_fields["max_tests"].metadata
+    top_rules = min(m.le for m in hi_rules if hasattr(m, "le"))
+    top_tests = min(m.le for m in hi_tests if hasattr(m, "le"))
+    rules = min(top_rules, 2 * config.max_rules)
+    tests = min(top_tests, config.max_tests + 1)
+    if (rules, tests) == (config.max_rules, config.max_tests):
+        return None
+    return config.model_copy(update={"max_rules": rules, "max_tests": tests})
 
 
 class NotFittedError(ValueError, AttributeError):
@@ -120,6 +145,12 @@ class RuleListClassifier:
     - ``tau``: purity threshold (paper 2.2); 0.5 = no undetermined label,
     - ``relations``: pairs of columns (indices, or names given to ``fit``) a rule may compare
       (``x0 <= x3``; relational tests, features.py); None = none,
+    - ``grow``: the rule learner sizes itself: up to ``grow`` times, a fit whose rule list
+      fills ``max_rules`` or a rule's ``max_tests`` while training samples are still
+      misclassified is repeated with twice the rules and one more test per rule (within
+      GAConfig's bounds), and the larger list is kept if its fitness is higher. The budget is a
+      number of fits, not seconds, so that the same ``random_state`` gives the same rules on
+      any machine; 0 = never grow,
     - ``random_state``: int seed, None (fresh entropy) or a ``numpy.random.Generator`` (copied,
       never advanced).
 
@@ -137,6 +168,7 @@ class RuleListClassifier:
                  beam: int = 8, significance: float = 1.5, rule_crossover: float = 0.5,
                  tau: float = 0.5,
                  relations: Sequence[Sequence[int | str]] | None = None,
+                 grow: int = GROW_ROUNDS,
                  random_state: int | np.random.Generator | None = 0) -> None:
         self.population = population
         self.generations = generations
@@ -158,12 +190,13 @@ class RuleListClassifier:
         self.rule_crossover = rule_crossover
         self.tau = tau
         self.relations = relations
+        self.grow = grow
         self.random_state = random_state
 
     # -- parameters ----------------------------------------------------------------------------
     @classmethod
     def _get_param_names(cls) -> list[str]:
-        return [*_GA_PARAMS, "tau", "relations", "random_state"]
+        return [*_GA_PARAMS, "tau", "relations", "grow", "random_state"]
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self._get_param_names()}
@@ -212,13 +245,35 @@ class RuleListClassifier:
         rng = self._rng()
         space = FeatureSpace.generic(Xa.shape[1], feature_names, categorical, self.relations)
         classes = np.unique(ya)
-        res = evolve(Xa, ya.tolist(), config, rng, space=space, tau=float(self.tau),
-                     classes=classes.tolist(), undetermined_label=UNDETERMINED)
+        grow = self.grow
+        if isinstance(grow, bool) or not isinstance(grow, int | np.integer) \
+                or not 0 <= grow <= MAX_GROW_ROUNDS:
+            raise ValueError(f"grow: expected an int in [0, {MAX_GROW_ROUNDS}], got {grow!r}")
+        ys = ya.tolist()
+
+        def fit_once(cfg: GAConfig) -> Any:
+            return evolve(Xa, ys, cfg, rng, space=space, tau=float(self.tau),
+                          classes=classes.tolist(), undetermined_label=UNDETERMINED)
+
+        res = fit_once(config)
+        rounds = 0
+        while rounds < int(grow) and _saturated(res.rule_list, config) \
+                and np.any(res.rule_list.predict(Xa).astype(object) != ya.astype(object)):
+            bigger = _grown(config)
+            if bigger is None:
+                break
+            rounds += 1
+            grown = fit_once(bigger)
+            if grown.fitness <= res.fitness + 1e-12:
+                break
+            res, config = grown, bigger
         self.classes_ = classes
         self.n_features_in_ = Xa.shape[1]
         self.rule_list_ = res.rule_list
         self.fitness_ = res.fitness
         self.n_generations_ = res.generations
+        self.max_rules_ = config.max_rules
+        self.max_tests_ = config.max_tests
         return self
 
     def predict(self, X: Any) -> np.ndarray:
