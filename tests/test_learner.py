@@ -447,7 +447,7 @@ def test_task_unknown_colour_and_learning_key(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="color"):
         load_task(p, KIND)
     data = yaml.safe_load(FORAGE_TASK.read_text())
-    data["learning"]["split"]["epsilonn"] = 0.1
+    data["learning"]["split"] = {"epsilonn": 0.1}  # an ablation's override, misspelt
     p.write_text(yaml.safe_dump(data, sort_keys=False))
     with pytest.raises(ConfigError, match="epsilonn"):
         load_task(p, KIND)
