@@ -47,30 +47,27 @@ MAX_NODES = 1_000_000
 _NUMERIC: dict[type, frozenset[str]] = {}
 
 
-def _is_number_type(annotation: Any) -> bool:
-    """``int``, ``float`` or an optional one (``int | None``); not ``bool | float``."""
-    if annotation in (int, float):
+def _is_of(annotation: Any, kinds: tuple[type, ...]) -> bool:
+    """Whether ``annotation`` is one of ``kinds`` or an optional / annotated one of them."""
+    if annotation in kinds:
         return True
     origin = typing.get_origin(annotation)
     if origin is typing.Annotated:
-        return _is_number_type(typing.get_args(annotation)[0])
+        return _is_of(typing.get_args(annotation)[0], kinds)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(annotation) if a is not type(None)]
-        return len(args) == 1 and _is_number_type(args[0])
+        return len(args) == 1 and _is_of(args[0], kinds)
     return False
+
+
+def _is_number_type(annotation: Any) -> bool:
+    """``int``, ``float`` or an optional one (``int | None``); not ``bool | float``."""
+    return _is_of(annotation, (int, float))
 
 
 def _is_bool_type(annotation: Any) -> bool:
     """``bool`` or an optional one (``bool | None``): only true / false (or null) are valid."""
-    if annotation is bool:
-        return True
-    origin = typing.get_origin(annotation)
-    if origin is typing.Annotated:
-        return _is_bool_type(typing.get_args(annotation)[0])
-    if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(annotation) if a is not type(None)]
-        return len(args) == 1 and _is_bool_type(args[0])
-    return False
+    return _is_of(annotation, (bool,))
 
 
 _BOOLEAN: dict[type, frozenset[str]] = {}
@@ -88,20 +85,21 @@ class StrictModel(BaseModel):
     @classmethod
     def _no_bool_numbers(cls, v: Any, info: ValidationInfo) -> Any:
         if isinstance(v, bool):
-            numeric = _NUMERIC.get(cls)
-            if numeric is None:
-                numeric = _NUMERIC[cls] = frozenset(
-                    n for n, f in cls.model_fields.items() if _is_number_type(f.annotation))
-            if info.field_name in numeric:
+            if info.field_name in _fields_of(cls, _NUMERIC, _is_number_type):
                 raise PydanticCustomError("number_bool", "expected a number, got a boolean")
-        elif v is not None:
-            boolean = _BOOLEAN.get(cls)
-            if boolean is None:
-                boolean = _BOOLEAN[cls] = frozenset(
-                    n for n, f in cls.model_fields.items() if _is_bool_type(f.annotation))
-            if info.field_name in boolean:
-                raise PydanticCustomError("bool_strict", "expected true or false")
+        elif v is not None and info.field_name in _fields_of(cls, _BOOLEAN, _is_bool_type):
+            raise PydanticCustomError("bool_strict", "expected true or false")
         return v
+
+
+def _fields_of(cls: type[BaseModel], memo: dict[type, frozenset[str]],
+               kind: Any) -> frozenset[str]:
+    """The names of ``cls``'s fields whose annotation ``kind`` accepts (memoised per class)."""
+    names = memo.get(cls)
+    if names is None:
+        names = memo[cls] = frozenset(n for n, f in cls.model_fields.items()
+                                      if kind(f.annotation))
+    return names
 
 
 # ---------------------------------------------------------------------------------------------

@@ -17,18 +17,10 @@ pytest.importorskip("up_fast_downward", reason="afford plan needs the 'planning'
 
 from afford.planning.export import load_export  # noqa: E402
 from afford.planning.plan import Planner, run_plan  # noqa: E402
-from tests.conftest import CONFIGS, EXPLORE  # noqa: E402
-from tests.test_pddl import write_conditions  # noqa: E402
+from tests.conftest import CONFIGS  # noqa: E402
+from tests.test_pddl import explore_run as pddl_explore_run  # noqa: E402
 
-
-@pytest.fixture(scope="module")
-def explore_run(tmp_path_factory: pytest.TempPathFactory, foraging) -> Path:
-    from afford.simulate import run_simulate
-
-    d = tmp_path_factory.mktemp("plan") / "explore"
-    run_simulate(foraging, EXPLORE, d, experiences=300, seed=1, progress=False, foxglove=False)
-    write_conditions(d)
-    return d
+explore_run = pddl_explore_run  # the same 300-experience exploration run and conditions
 
 
 @pytest.mark.parametrize("determinization", ["most-likely-change", "all-outcomes"])
