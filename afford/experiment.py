@@ -189,6 +189,19 @@ class ExperimentConfig(StrictModel):
         return out
 
 
+def resolve_ref(base: Path, p: Path) -> Path:
+    """A path named in an experiment (or suite) config in folder ``base``: relative paths are
+    relative to it; an edited copy of a shipped config keeps referring to the shipped files."""
+    if p.is_absolute():
+        return p
+    q = (base / p).resolve()
+    if not q.exists():
+        shipped = (config_dir() / "experiments" / p).resolve()
+        if shipped.exists():
+            return shipped
+    return q
+
+
 def load_experiment(path: Path | str) -> ExperimentConfig:
     """Load an experiment config; relative paths are relative to the config file's folder.
 
@@ -201,14 +214,7 @@ def load_experiment(path: Path | str) -> ExperimentConfig:
     base = path.resolve().parent
 
     def res(p: Path) -> Path:
-        if p.is_absolute():
-            return p
-        q = (base / p).resolve()
-        if not q.exists():  # an edited copy of a shipped experiment: its refs are the shipped ones
-            shipped = (config_dir() / "experiments" / p).resolve()
-            if shipped.exists():
-                return shipped
-        return q
+        return resolve_ref(base, p)
 
     cfg.world = res(cfg.world)
     cfg.conditions = res(cfg.conditions)

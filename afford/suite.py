@@ -23,7 +23,6 @@ from rich.console import Console
 from afford.config import StrictModel, load_yaml, validate
 from afford.errors import ConfigError
 from afford.io import write_text, write_yaml
-from afford.resources import config_dir
 
 
 class SuiteConfig(StrictModel):
@@ -47,20 +46,12 @@ def is_suite(path: Path | str) -> bool:
 
 def load_suite(path: Path | str) -> tuple[SuiteConfig, list[Any]]:
     """The suite and its experiments, each loaded (and so checked) before anything runs."""
-    from afford.experiment import load_experiment
+    from afford.experiment import load_experiment, resolve_ref
 
     path = Path(path)
     cfg = validate(SuiteConfig, load_yaml(path), str(path))
     base = path.resolve().parent
-
-    def res(p: Path) -> Path:  # as load_experiment: an edited copy refers to the shipped ones
-        if p.is_absolute():
-            return p
-        q = (base / p).resolve()
-        shipped = (config_dir() / "experiments" / p).resolve()
-        return shipped if not q.exists() and shipped.exists() else q
-
-    cfg.experiments = [res(p) for p in cfg.experiments]
+    cfg.experiments = [resolve_ref(base, p) for p in cfg.experiments]
     experiments = [load_experiment(p) for p in cfg.experiments]
     names = [e.name for e in experiments]
     for i, name in enumerate(names):
