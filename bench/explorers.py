@@ -53,7 +53,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
                         "posterior": {"reward_prior": "gaussian", "resample": "episode"}},
     "mbie": {"explorer": "mbie", "epsilon": 0.0},
     "mbie-eps": {"explorer": "mbie", "epsilon": 0.1},
-    "shipped": {},  # configs/tasks/forage.yaml as shipped
+    # the one default with its earlier reward prior, Beta(1, 1) (now pooled)
+    "beta": {"posterior": {"reward_prior": "beta"}},
+    "shipped": {},  # configs/learner.yaml, the one default
 }
 
 

@@ -259,3 +259,21 @@ def test_bad_explorer_config_is_a_one_line_error(tmp_path: Path, text: str, matc
     with pytest.raises(ConfigError, match=match) as e:
         load_task(p)
     assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("prior, low, high", [("beta", 0.45, 0.55), ("pooled", 0.0, 0.03)])
+def test_pooled_reward_prior_follows_the_task_s_reward_rate(foraging: WorldConfig, prior: str,
+                                                            low: float, high: float) -> None:
+    """reward_prior: pooled centres an untried pair's reward draw on the pooled rate of every
+    experience (here 2 rewards in 200, rescaled), where Beta(1, 1) draws around 1/2."""
+    agent = _agent(foraging, "posterior", posterior=type(load_task(FORAGE).learning.posterior)(
+        reward_prior=prior))
+    for i in range(200):
+        agent.model.add("s" if i % 2 else "t", "goto", 1.0 if i in (3, 150) else 0.0, "s", False)
+    agent.exps.extend(_Ended(False) for _ in range(200))  # type: ignore[misc]
+    agent.plan()
+    agent.act("s")  # draws an MDP: the pooled statistics of this model
+    ex = agent.explorer
+    assert isinstance(ex, PosteriorExplorer)
+    draws = ex._rewards(agent, np.zeros(4000), np.zeros(4000))
+    assert low <= float(np.mean(draws)) <= high

@@ -321,7 +321,7 @@ def _state_space(d: Path) -> dict:
 
 
 @pytest.mark.parametrize(("representation", "n", "seed"), [("expert", 40, 11),
-                                                            ("acquired", 150, 6)])  # seed 6 splits at 140 (posterior explorer, paper split test)
+                                                            ("acquired", 80, 3)])  # seed 3 splits at 55 (the one default learner)
 def test_run_is_deterministic(tmp_path: Path, foraging: WorldConfig, small_task: TrainConfig,
                               conditions_file: Path, representation: str, n: int,
                               seed: int) -> None:

@@ -61,9 +61,11 @@ class PosteriorConfig(StrictModel):
     prior_count: float = Field(1.0, gt=0, le=1e6, allow_inf_nan=False,
                                description="total Dirichlet prior mass over the |S| + 1 outcomes "
                                            "of a pair; (0, 1e6]")
-    reward_prior: Literal["beta", "gaussian"] = Field(
-        "beta", description="beta: Beta(1, 1) on rewards rescaled to [0, 1]; gaussian: known "
-                            "variance, one pseudo-observation at the middle of the range")
+    reward_prior: Literal["beta", "pooled", "gaussian"] = Field(
+        "pooled", description="beta: Beta(1, 1) on rewards rescaled to [0, 1]; pooled: a Beta of "
+                            "strength 2 centred on the pooled reward rate of every experience "
+                            "so far; gaussian: known variance, one pseudo-observation at the "
+                            "middle of the range")
     untried: Literal["prior", "optimistic"] = Field(
         "prior", description="an untried pair: a draw from the prior, or R_max / (1 - gamma) "
                              "as rmax (try every pair once, sample among tried ones)")

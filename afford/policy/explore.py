@@ -24,7 +24,10 @@ Three explorers, chosen by ``learning.explorer`` of a task config (``forage`` sh
     outcomes never observed from (s, a) is lumped, by the aggregation property of the Dirichlet,
     into one outcome that is a uniformly drawn state or the end (an approximation within that
     lump only). Rewards: Beta (rewards rescaled to [0, 1] by the task's reward range, fractional
-    successes; prior Beta(1, 1)) or Gaussian (prior mean the middle of the range, one pseudo
+    successes) with a prior of strength 2 centred on the pooled reward rate of every experience
+    so far (``reward_prior: pooled``, the default: empirical Bayes, so that a sparse task's
+    rarely tried pairs are worth its sparse rate; docs/exploration.md, *The reward prior*), or
+    Beta(1, 1) (``beta``), or Gaussian (prior mean the middle of the range, one pseudo
     observation, standard deviation half the range, known variance). An untried pair is a draw
     from the prior, so it is worth about the mean reward, not ``R_max / (1 - gamma)``: the agent
     does not spend whole episodes on untried pairs, and two actions whose estimates are close are
@@ -122,6 +125,7 @@ class PosteriorExplorer(Explorer):
         self._v: np.ndarray = np.zeros(0)
         self._key: tuple[int, int] | None = None  # (split version, model size) of the draw
         self._tables = TableCache()
+        self._pooled_n = self._pooled_s = 0.0  # experiences and rescaled reward sum (pooled)
 
     def _stale(self, agent: AgentView, state: str) -> bool:
         if self._key is None or self._key[0] != agent.split_version:
@@ -145,9 +149,16 @@ class PosteriorExplorer(Explorer):
     def _rewards(self, agent: AgentView, n: np.ndarray, r_sum: np.ndarray) -> np.ndarray:
         lo, hi = agent.r_lo, agent.r_hi
         span = max(hi - lo, 1e-12)
-        if self.lc.posterior.reward_prior == "beta":
+        prior = self.lc.posterior.reward_prior
+        if prior == "beta":
             s = np.clip((r_sum - n * lo) / span, 0.0, n)
             return lo + span * agent.rng.beta(1.0 + s, 1.0 + n - s)
+        if prior == "pooled":
+            # Beta of strength 2 centred on the pooled (Laplace-smoothed) rate of every
+            # experience so far: a sparse task's untried pair is worth its sparse rate, not 1/2
+            m = (self._pooled_s + 1.0) / (self._pooled_n + 2.0)
+            s = np.clip((r_sum - n * lo) / span, 0.0, n)
+            return lo + span * agent.rng.beta(2.0 * m + s, 2.0 * (1.0 - m) + n - s)
         mean = (r_sum + 0.5 * (lo + hi)) / (n + 1.0)
         return agent.rng.normal(mean, 0.5 * span / np.sqrt(n + 1.0))
 
@@ -161,6 +172,11 @@ class PosteriorExplorer(Explorer):
 
     def _draw(self, agent: AgentView) -> None:
         t = self._tables.get(agent)
+        if self.lc.posterior.reward_prior == "pooled":
+            span = max(agent.r_hi - agent.r_lo, 1e-12)
+            self._pooled_n = float(t.n.sum())
+            self._pooled_s = float(np.clip((t.r_sum.sum() - t.n.sum() * agent.r_lo) / span,
+                                           0.0, self._pooled_n))
         n_s, n_a = len(t.states), t.n_a
         self._key = (agent.split_version, len(agent.model))
         if n_s == 0:

@@ -20,11 +20,13 @@ tasks:                               # task configs learned over the same condit
   - ../tasks/minigrid-doorkey.yaml   # key -> unlock -> goal, Minigrid's own sparse reward, learned by the one default learner (configs/learner.yaml)
   - ../tasks/ablations/minigrid-doorkey-rmax.yaml        # ablation: what DoorKey shipped before (rmax + grouped split test, plain greedy)
   - ../tasks/ablations/minigrid-doorkey-posterior.yaml   # ablation: posterior sampling + the grouped split test
+  - ../tasks/ablations/minigrid-doorkey-beta.yaml        # ablation: the one default learner with its earlier reward prior, Beta(1, 1)
 
 reference:                           # per task name: representation whose mean final return is the 95% target
   minigrid-doorkey: best             # no hand-designed optimum: the best representation's mean final return
   minigrid-doorkey-rmax: best        # the same
   minigrid-doorkey-posterior: best   # the same
+  minigrid-doorkey-beta: best        # the same
 
 expected_splits:                     # per task name: the split the task is built to need; summary.md counts the seeds that made it
   minigrid-doorkey:                  # the learned vocabulary does not tell the key from the door far away
@@ -36,6 +38,10 @@ expected_splits:                     # per task name: the split the task is buil
     kind: value                      # as above
     feature: type                    # as above
   minigrid-doorkey-posterior:        # the same split
+    action: goto                     # as above
+    kind: value                      # as above
+    feature: type                    # as above
+  minigrid-doorkey-beta:             # the same split
     action: goto                     # as above
     kind: value                      # as above
     feature: type                    # as above
