@@ -332,6 +332,16 @@ def train_acquired(conditions: Path, seed: int, experiences: int, every: int,
     return rows
 
 
+def layout_seeds(eval_seed: int, episodes: int) -> list[int]:
+    """The ``env.reset`` seeds of a task's first ``episodes`` fixed evaluation layouts: the seed
+    afford's evaluator gives episode i (``world.reset(episode_rng(eval_seed, i))``, which draws
+    ``env_seed`` from it). Baselines that step the bare env reset with these."""
+    from afford.runs import episode_rng
+    from afford.worlds.minigrid.world import env_seed
+
+    return [env_seed(episode_rng(eval_seed, i)) for i in range(episodes)]
+
+
 def _obs_key(obs: dict) -> bytes:
     return bytes([int(obs["direction"])]) + np.asarray(obs["image"], dtype=np.uint8).tobytes()
 
@@ -349,6 +359,7 @@ def q_learning(seed: int, checkpoints: list[int], episodes: int, eval_seed: int,
     n_actions = 6
     Q: dict[bytes, np.ndarray] = defaultdict(lambda: np.zeros(n_actions))
     rng = np.random.default_rng(seed)
+    layouts = layout_seeds(eval_seed, episodes)
 
     def greedy(q: np.ndarray, r: np.random.Generator) -> int:
         best = np.flatnonzero(q == q.max())
@@ -357,8 +368,8 @@ def q_learning(seed: int, checkpoints: list[int], episodes: int, eval_seed: int,
     def evaluate() -> tuple[float, float]:
         r = np.random.default_rng(12345)
         wins, ret = 0, 0.0
-        for i in range(episodes):
-            obs, _ = eval_env.reset(seed=env_seed(episode_rng(eval_seed, i)))
+        for layout in layouts:
+            obs, _ = eval_env.reset(seed=layout)
             done = False
             while not done:
                 s = _obs_key(obs)
