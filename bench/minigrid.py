@@ -34,7 +34,9 @@ import sys
 import tempfile
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 # this file is called minigrid.py: keep its folder off the path so that `import minigrid` finds
 # the package, not this script
@@ -347,15 +349,23 @@ def _obs_key(obs: dict) -> bytes:
 
 
 def q_learning(seed: int, checkpoints: list[int], episodes: int, eval_seed: int,
-               alpha: float = 0.5, gamma: float = 0.99, epsilon: float = 0.1) -> list[dict]:
-    """Tabular Q-learning over primitive actions and the symbolic observation (module doc)."""
+               alpha: float = 0.5, gamma: float = 0.99, epsilon: float = 0.1,
+               make_env: Callable[[], Any] | None = None) -> list[dict]:
+    """Tabular Q-learning over primitive actions and the symbolic observation (module doc).
+    ``make_env``: the env to learn on (default: the DoorKey world config's, Minigrid's reward);
+    bench/ppo.py passes the Fetch task's (a ball pays)."""
     from afford.runs import episode_rng
     from afford.worlds.minigrid.config import import_minigrid
     from afford.worlds.minigrid.world import env_seed
 
-    cfg = _world()
-    make = import_minigrid()
-    env, eval_env = make(cfg.env, dict(cfg.options)), make(cfg.env, dict(cfg.options))
+    if make_env is None:
+        cfg = _world()
+        make = import_minigrid()
+
+        def make_env() -> Any:
+            return make(cfg.env, dict(cfg.options))
+
+    env, eval_env = make_env(), make_env()
     n_actions = 6
     Q: dict[bytes, np.ndarray] = defaultdict(lambda: np.zeros(n_actions))
     rng = np.random.default_rng(seed)
