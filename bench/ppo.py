@@ -290,76 +290,105 @@ def _cell(curves: dict[str, list[tuple[int, float]]]) -> str:
     best = max(max(s for _, s in c) for c in curves.values())
     head = (f"{len(got)}/{len(reached)} runs; median {int(np.median(got))} "
             f"(per run: {', '.join('-' if r is None else str(r) for r in reached)})"
-            if got else f"not reached within {budget} steps (best {best:.0%})")
+            if got else f"not reached within {budget} steps ({len(reached)} runs; best "
+                        f"{best:.0%})")
     return head
+
+
+def read_rows(path: Path) -> list[dict]:
+    """Curve rows of an earlier ``--csv``."""
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    need = {"method", "task", "seed", "primitive_steps", "success"}
+    if not rows or need - set(rows[0]):
+        raise SystemExit(f"{path}: expected a bench/ppo.py --csv file with columns {sorted(need)}")
+    for r in rows:
+        r["seed"], r["primitive_steps"] = int(r["seed"]), int(r["primitive_steps"])
+        r["success"] = float(r["success"])
+    return rows
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", choices=sorted(TASKS), default="doorkey")
+    ap.add_argument("--run", default="ppo",
+                    help="methods to train here, comma-separated: ppo, q (tabular Q-learning, "
+                         "bench/minigrid.py's, on the task's reward, same seeds, budget, "
+                         "checkpoints and layouts); '' = none (a table from --from-csv)")
     ap.add_argument("--budget", type=int, default=200_000, help="primitive steps per seed")
     ap.add_argument("--every", type=int, default=10_000, help="evaluate every N primitive steps")
-    ap.add_argument("--seeds", default="0", help="PPO seeds, comma-separated")
+    ap.add_argument("--seeds", default="0", help="seeds, comma-separated")
     ap.add_argument("--episodes", type=int, default=None,
                     help="evaluation layouts (default: the task's evaluation.episodes)")
-    ap.add_argument("--csv", type=Path, default=None, help="write PPO's curves here")
+    ap.add_argument("--csv", type=Path, default=None, help="write the curves trained here")
+    ap.add_argument("--from-csv", type=Path, action="append", default=[],
+                    help="also table the curves of an earlier --csv (repeatable)")
     ap.add_argument("--acquired", default=None, help="glob of acquired learning_curve.csv files")
     ap.add_argument("--q-csv", type=Path, default=None, help="bench/minigrid.py learn --csv file")
-    ap.add_argument("--q", action="store_true",
-                    help="also run tabular Q-learning (bench/minigrid.py) on the task's reward, "
-                         "same seeds, budget and checkpoints")
     a = ap.parse_args()
     for name, v in (("--budget", a.budget), ("--every", a.every)):
         if v < 1:
             raise SystemExit(f"{name}: expected a positive integer, got {v}")
+    methods = [m.strip() for m in a.run.split(",") if m.strip()]
+    if set(methods) - {"ppo", "q"}:
+        raise SystemExit(f"--run: expected a comma-separated subset of ppo, q, got {a.run!r}")
     try:
         seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
     except ValueError:
         raise SystemExit(f"--seeds: expected comma-separated integers, got {a.seeds!r}") from None
     try:
         import minigrid  # noqa: F401
-        import stable_baselines3  # noqa: F401
+        if "ppo" in methods:
+            import stable_baselines3  # noqa: F401
     except ImportError:
         raise SystemExit(BASELINES_HINT) from None
     acq = acquired_curves(a.acquired) if a.acquired else None
-    q = q_curves(a.q_csv) if a.q_csv else None
-    t0 = time.perf_counter()
+    q_file = q_curves(a.q_csv) if a.q_csv else None
+    old = [r for p in a.from_csv for r in read_rows(p)]
+    if [r for r in old if r["task"] != a.task]:
+        raise SystemExit(f"--from-csv: rows of another task than --task {a.task}")
     rows: list[dict] = []
-    for s in seeds:
-        rows += train_ppo(a.task, s, a.budget, a.every, a.episodes,
-                          log=lambda m: print(m, file=sys.stderr, flush=True))
-    wall = time.perf_counter() - t0
-    if a.q:
+    walls: dict[str, float] = {}
+    for m in methods:
+        t0 = time.perf_counter()
         for s in seeds:
-            rows += train_q(a.task, s, a.budget, a.every, a.episodes)
-            print(f"q-learning seed {s}: {rows[-1]['success']:.0%} at {a.budget} steps, "
-                  f"{rows[-1]['seconds']} s", file=sys.stderr, flush=True)
-    if a.csv is not None:
+            if m == "ppo":
+                rows += train_ppo(a.task, s, a.budget, a.every, a.episodes,
+                                  log=lambda msg: print(msg, file=sys.stderr, flush=True))
+            else:
+                rows += train_q(a.task, s, a.budget, a.every, a.episodes)
+                print(f"q-learning seed {s}: {rows[-1]['success']:.0%} at {a.budget} steps, "
+                      f"{rows[-1]['seconds']} s", file=sys.stderr, flush=True)
+        walls[m] = time.perf_counter() - t0
+    if a.csv is not None and rows:
         from afford.io import write_csv
 
         write_csv(a.csv, list(rows[0]), [list(r.values()) for r in rows])
+    rows += old
     cfg, task = load(a.task)
     n_layouts = a.episodes or task.evaluation.episodes
-    ppo = {f"seed {s}": [(r["primitive_steps"], r["success"]) for r in rows
-                         if r["seed"] == s and r["method"] == "ppo"] for s in seeds}
-    if a.q:
-        q = {f"seed {s}": [(r["primitive_steps"], r["success"]) for r in rows
-                           if r["seed"] == s and r["method"] == "q-learning"] for s in seeds}
     print(f"\n## primitive steps to {TARGET:.0%} greedy success: {task.name} ({cfg.env}), "
           f"{n_layouts} fixed evaluation layouts (evaluation seed {task.evaluation.seed})\n")
-    print("| method | primitive steps to 90% success | final success |")
+    print("| method | primitive steps to 90% success | final success (mean) |")
     print("|---|---|---|")
-    final = np.mean([c[-1][1] for c in ppo.values()])
-    print(f"| PPO (SB3, FlatObs + MLP, {a.budget} steps x {len(seeds)} seeds, every "
-          f"{a.every}) | {_cell(ppo)} | {final:.0%} |")
-    for label, curves in (("acquired (learning_curve.csv)", acq),
-                          ("tabular Q (bench/minigrid.py's q_learning)", q)):
+    table: list[tuple[str, dict[str, list[tuple[int, float]]] | None]] = []
+    for method, label in (("ppo", "PPO (SB3, FlatObs + MLP)"),
+                          ("q-learning", "tabular Q (bench/minigrid.py's q_learning)")):
+        curves: dict[str, list[tuple[int, float]]] = {}
+        for r in sorted((r for r in rows if r["method"] == method),
+                        key=lambda r: (r["seed"], r["primitive_steps"])):
+            curves.setdefault(f"seed {r['seed']}", []).append((r["primitive_steps"],
+                                                               r["success"]))
+        if curves:
+            budget = max(c[-1][0] for c in curves.values())
+            table.append((f"{label}, {budget} steps x {len(curves)} seeds", curves))
+    table += [("acquired (learning_curve.csv)", acq), ("tabular Q (--q-csv)", q_file)]
+    for label, curves in table:
         if curves:
             fin = np.mean([c[-1][1] for c in curves.values()])
             print(f"| {label} | {_cell(curves)} | {fin:.0%} |")
-    last = [r for r in rows if r["method"] == "ppo"][-1]
-    print(f"\nPPO wall time {wall:.0f} s for {len(seeds)} seed(s) (training "
-          f"{last['train_steps_per_s']:.0f} primitive steps/s without evaluation, last seed)")
+    for m, wall in walls.items():
+        print(f"\n{m}: wall time {wall:.0f} s for {len(seeds)} seed(s)")
 
 
 if __name__ == "__main__":
