@@ -55,6 +55,8 @@ from rich.table import Table
 
 from afford.backends import Backend, LocalProcessBackend, SerialBackend, make_backend
 from afford.config import StrictModel, dump_config, key_error, load_yaml, validate
+from afford.constants import MAX_EXPERIMENT_LOG_EXPERIENCES as MAX_LOG_EXPERIENCES
+from afford.constants import MAX_SEED, MAX_SEEDS, MAX_TASK_EXPERIENCES
 from afford.errors import AffordError, ConfigError
 from afford.io import write_yaml
 from afford.jobs import DONE, Job, JobResult, is_done, mark_done, portable_params
@@ -75,13 +77,8 @@ from afford.summary import ExpectedSplit
 # ---------------------------------------------------------------------------------------------
 # Config
 # ---------------------------------------------------------------------------------------------
-#: Bounds of the experiment's sizes: exploration / sparse logs (shipped 2000, --full 5000),
-#: task experiences per run (shipped 300-1000; as a task's learning.experiences), seeds per
-#: (task, representation) (shipped 5, --full 10), and the jobs of one sweep (shipped 90).
-MAX_LOG_EXPERIENCES = 1_000_000
-MAX_TASK_EXPERIENCES = 100_000
-MAX_SEEDS = 1000
-MAX_SEED = 2**63 - 1
+#: Bounds of the experiment's sizes (the others, shared with the CLI: afford.constants): the
+#: jobs of one sweep (shipped 90).
 MAX_JOBS = 100_000
 #: Rows of the live table of finished jobs (the latest ones).
 TABLE_ROWS = 12

@@ -1,8 +1,9 @@
-"""Run folders, seeds and run metadata: the helpers every stage shares.
+"""Run folders and run metadata: the helpers every stage shares.
 
 A *run folder* holds one stage's outputs and the resolved ``config.yaml`` it ran with. Seeds are
 never global: every stochastic part gets its own :class:`numpy.random.Generator` derived from
-the run seed (``episode_rng`` for layouts, ``stream_rng`` for a named stream such as a policy).
+the run seed (:mod:`afford.seeds`: ``episode_rng`` for layouts, ``stream_rng`` for a named
+stream such as a policy).
 
 Outputs appear whole or not at all. A stage writes its run folder ``DIR`` as a hidden sibling
 ``.DIR.tmp-XXXXXXXX`` (:func:`staged_run_dir`) that is renamed to ``DIR`` when the stage has
@@ -33,15 +34,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from afford.errors import AffordError
-
-#: Stream ids of the generators derived from a run seed (kept stable: changing one changes
-#: every result of that stage).
-POLICY_STREAM = 2**31 - 1  # the exploration policy of ``afford simulate``
-LEARNER_STREAM = 7  # the learner of ``afford train-policy`` (exploration and split search)
-
 
 #: Files that make a folder a run folder (the outputs of every stage, an experiment's config);
 #: the first one found is named when writing into the folder is refused.
@@ -60,31 +53,6 @@ def new_run_path(prefix: str, root: Path | str = "runs") -> Path:
         if not d.exists() and not _leftovers(d):
             return d
     raise AffordError(f"{root}: could not find a name for a new run folder")
-
-
-def new_run_dir(prefix: str, root: Path | str = "runs") -> Path:
-    """A fresh folder ``runs/<prefix>-<timestamp>[-k]`` (created)."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    root = Path(root)
-    for k in range(1000):
-        d = root / (f"{prefix}-{stamp}" + (f"-{k}" if k else ""))
-        if not d.exists():
-            try:
-                d.mkdir(parents=True)
-            except OSError as e:
-                raise AffordError(f"{d}: cannot create the run folder ({e.strerror})") from None
-            return d
-    raise AffordError(f"{root}: could not create a new run folder")
-
-
-def episode_rng(seed: int, episode: int) -> np.random.Generator:
-    """Independent generator per episode, so episode k's layout depends only on (seed, k)."""
-    return np.random.default_rng([seed, episode])
-
-
-def stream_rng(seed: int, stream: int) -> np.random.Generator:
-    """The generator of one named stream of a run (see the ``*_STREAM`` constants)."""
-    return np.random.default_rng([seed, stream])
 
 
 def run_metadata(kind: str, seed: int, world: str, resolved_yaml: str,

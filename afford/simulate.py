@@ -33,13 +33,8 @@ from afford.io import write_yaml, yaml_text
 from afford.logs import LogWriter
 from afford.logs.foxglove import for_world
 from afford.progress import progress_bar
-from afford.runs import (
-    POLICY_STREAM,
-    episode_rng,
-    run_metadata,
-    staged_run_dir,
-    stream_rng,
-)
+from afford.runs import run_metadata, staged_run_dir
+from afford.seeds import POLICY_STREAM, episode_rng, stream_rng
 from afford.tasks import TaskConfig, check_task
 from afford.worlds import kind_of
 

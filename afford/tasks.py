@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +31,7 @@ from pydantic import ConfigDict, Field, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
 from afford.config import StrictModel, key_error, load_config
+from afford.constants import MAX_SEED
 from afford.errors import ConfigError
 from afford.policy.config import LearningConfig
 from afford.types import JSONDict
@@ -42,8 +43,6 @@ _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]{0,99}")
 #: Largest reward magnitude of a rule, and of a numeric filter bound.
 MAX_REWARD = 1e6
 MAX_FILTER = 1e15
-#: Largest seed (a 64-bit signed integer).
-MAX_SEED = 2**63 - 1
 #: Most actions one evaluation may run (episodes * max_actions; shipped: 30 * 20 = 600).
 MAX_EVALUATION_ACTIONS = 100_000
 
@@ -260,8 +259,3 @@ def is_terminal(task: TaskConfig, held: JSONDict | None) -> bool:
     """Whether the episode ends in this state (an object matching ``terminate_when`` is held)."""
     f = task.terminate_when
     return f is not None and held is not None and f.matches(held)
-
-
-def reward_range(task: TaskConfig) -> Sequence[float]:
-    """Every reward a rule can give, and 0 (no rule matched)."""
-    return [r.reward for r in task.rewards] + [0.0]

@@ -10,7 +10,7 @@ The loop, once per experience (the episodes are the engine's, :mod:`afford.episo
    task-specific splits and refits earlier ones (eq. 13-14, :mod:`afford.policy.splitter`);
 4. the labelled experience goes to the log;
 5. every ``evaluation.every`` experiences the greedy policy is evaluated on fixed episodes that
-   are never learned from (:mod:`afford.policy.evaluate`).
+   are never learned from (:mod:`afford.evaluate`).
 
 ``learning_curve.csv`` has one row per evaluation: experiences (skill executions) learned from,
 internal states visited, the evaluation's mean discounted return and its 95% CI, splits so far,
@@ -40,22 +40,17 @@ from rich.table import Table
 from afford.config import dump_config
 from afford.episode import LogSink, SinkBase, Step, run_episode
 from afford.errors import AffordError
+from afford.evaluate import Evaluator
 from afford.io import write_csv, write_json, write_text, write_yaml, yaml_text
 from afford.logs import LogWriter
 from afford.logs.foxglove import for_world
 from afford.policy.agent import Agent
-from afford.policy.evaluate import Evaluator
 from afford.policy.model import Model
 from afford.policy.splitter import SplitRecord, Splitter
 from afford.policy.states import AcquiredRepresentation, Representation, build_representation
 from afford.progress import progress_bar
-from afford.runs import (
-    LEARNER_STREAM,
-    episode_rng,
-    run_metadata,
-    staged_run_dir,
-    stream_rng,
-)
+from afford.runs import run_metadata, staged_run_dir
+from afford.seeds import LEARNER_STREAM, episode_rng, stream_rng
 from afford.tasks import TaskConfig, check_task
 from afford.worlds import kind_of
 

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from afford.evaluate import Evaluator
 from afford.experiment import experiment_conditions, load_experiment
-from afford.policy.evaluate import Evaluator
 from afford.tasks import load_task
 from afford.train_policy import run_train_policy
 from afford.worlds import kind_of, load_world_config

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from afford.episode import Episode
-from afford.runs import POLICY_STREAM, episode_rng, stream_rng
+from afford.seeds import POLICY_STREAM, episode_rng, stream_rng
 from afford.simulate import RandomPolicy
 from afford.tasks import load_task
 from afford.train_policy import run_train_policy

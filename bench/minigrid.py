@@ -278,7 +278,7 @@ def success_rate(world, task, agent, episodes: int) -> tuple[float, float]:
     """Share of evaluation layouts the greedy policy solves, and its mean undiscounted return
     (the DoorKey task pays Minigrid's own reward, so this is Minigrid's mean episode reward)."""
     from afford.episode import run_episode
-    from afford.runs import episode_rng
+    from afford.seeds import episode_rng
 
     wins, ret = 0, 0.0
     for i in range(episodes):
@@ -293,8 +293,8 @@ def train_acquired(conditions: Path, seed: int, experiences: int, every: int,
                    episodes: int) -> list[dict]:
     """One acquired run; success rate at every ``every`` experiences (curve rows)."""
     import afford.train_policy as tp
+    from afford.evaluate import Evaluator
     from afford.logs import read_log
-    from afford.policy.evaluate import Evaluator
     from afford.tasks import load_task
     from afford.worlds import kind_of
 
@@ -339,7 +339,7 @@ def _obs_key(obs: dict) -> bytes:
 def q_learning(seed: int, checkpoints: list[int], episodes: int, eval_seed: int,
                alpha: float = 0.5, gamma: float = 0.99, epsilon: float = 0.1) -> list[dict]:
     """Tabular Q-learning over primitive actions and the symbolic observation (module doc)."""
-    from afford.runs import episode_rng
+    from afford.seeds import episode_rng
     from afford.worlds.minigrid.config import import_minigrid
     from afford.worlds.minigrid.world import env_seed
 

@@ -41,7 +41,7 @@ from typing import Any
 import pymunk
 
 from afford.episode import run_episode
-from afford.runs import POLICY_STREAM, episode_rng, stream_rng
+from afford.seeds import POLICY_STREAM, episode_rng, stream_rng
 from afford.simulate import RandomPolicy, run_simulate
 from afford.tasks import TaskConfig, load_task
 from afford.worlds import kind_of, load_world_config

@@ -12,7 +12,7 @@ band_min: 2            # a band is added only if it holds at least this many tra
 band_method: both      # band estimate: the hull of a logistic fit across the threshold (its centre becomes the shown threshold) and a monotone (isotonic) purity estimate; "both" absorbed the most test errors at 20 mm (docs/noise.md); logistic | isotonic | both
 seed: 0                # seed of the held-out split and of the GA (overridden by --seed); same seed -> same rules
 
-ga:                    # genetic algorithm (afford.conditions.ga.GAConfig), run once per condition
+ga:                    # genetic algorithm (afford.conditions.gaconfig.GAConfig), run once per condition
   population: 60       # rule lists per generation; 60 finds the Table 1 conditions reliably and keeps 8 conditions x 5k experiences well under 30 s
   generations: 120     # upper bound on generations; rarely reached because of `patience`
   patience: 30         # stop when the best fitness has not improved for this many generations (the conditions are small, they converge early)

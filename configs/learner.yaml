@@ -36,7 +36,7 @@ split:                       # task-specific state splitting (paper 3.2, eq. 13-
   every: 5                   # search for splits every this many experiences (each search may train a few small GAs)
   retry_growth: 1.25         # a rejected (state, action, kind) is re-examined once |E_{a,s}| grew by 25%
   max_splits: 8              # safety bound on splits per run
-  ga:                        # GA of the split classifier (grouped; paper when it grows) (afford.conditions.ga.GAConfig): small and general
+  ga:                        # GA of the split classifier (grouped; paper when it grows) (afford.conditions.gaconfig.GAConfig): small and general
     population: 30           # rule lists per generation
     generations: 30          # maximum generations (a split rule has at most 2 x 2 tests: converges fast)
     patience: 8              # stop after this many generations without improvement

@@ -77,7 +77,7 @@ import sys
 from pathlib import Path
 from afford.episode import LogSink, run_episode
 from afford.logs import LogWriter
-from afford.runs import POLICY_STREAM, episode_rng, stream_rng
+from afford.seeds import POLICY_STREAM, episode_rng, stream_rng
 from afford.simulate import RandomPolicy
 from afford.tasks import load_task
 from afford.worlds import kind_of

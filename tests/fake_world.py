@@ -23,9 +23,9 @@ from pydantic import Field
 
 from afford.conditions.features import Feature, FeatureLanguage, Relation
 from afford.config import StrictModel
-from afford.policy.states import Representation
 from afford.types import JSONDict
 from afford.worlds.base import Event, SkillResult, WorldKind
+from afford.worlds.representation import Representation
 
 COLORS = ("red", "blue")
 SKILLS = ("look", "grab")

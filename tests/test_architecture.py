@@ -120,3 +120,85 @@ def test_module_sizes() -> None:
         if n > 420:
             doc = ast.get_docstring(ast.parse(text)) or ""
             assert "Size:" in doc, f"{m} has {n} lines and no 'Size:' reason in its docstring"
+
+
+# -- import direction (issue 23): stages -> library -> worlds' interface, never back ------------
+#: Modules below the worlds: shared types, errors, bounds, config validation, seeding, statistics.
+FOUNDATION = ("afford.types", "afford.errors", "afford.constants", "afford.config",
+              "afford.seeds", "afford.stats", "afford.resources")
+#: The worlds' interface and the worlds behind it; a world declares its feature language with
+#: afford.conditions.features, so that module belongs here too.
+WORLDS = ("afford.worlds", "afford.conditions.features")
+#: The library: learning (conditions, policy), the episode engine, tasks, evaluation, metrics.
+LIBRARY = ("afford.conditions", "afford.policy", "afford.episode", "afford.tasks",
+           "afford.evaluate", "afford.metrics", "afford.stategraph")
+
+
+def _layer(module: str) -> int:
+    """0 foundation, 1 worlds, 2 library, 3 stages (everything else: commands, I/O, reports)."""
+    for rank, prefixes in ((0, FOUNDATION), (1, WORLDS), (2, LIBRARY)):
+        if any(module == p or module.startswith(p + ".") for p in prefixes):
+            return rank
+    return 3
+
+
+def _afford_imports(path: Path) -> set[str]:
+    """Every afford module ``path`` imports anywhere (lazy imports and TYPE_CHECKING too)."""
+    out = set()
+    for m in _all_imports(path):
+        while m and m not in MODULES:
+            m = m.rpartition(".")[0]
+        if m.startswith("afford") and m != "afford":
+            out.add(m)
+    return out
+
+
+def test_imports_point_down_the_layers() -> None:
+    """A module imports only from its own layer or below, even lazily: the library never reaches
+    into a stage (run folders, logs, reports), a world never into the library."""
+    names = ("foundation", "worlds", "library", "stages")
+    bad = []
+    for m, p in sorted(MODULES.items()):
+        for d in sorted(_afford_imports(p)):
+            if _layer(d) > _layer(m):
+                bad.append(f"{m} ({names[_layer(m)]}) imports {d} ({names[_layer(d)]})")
+    assert not bad, "\n".join(bad)
+
+
+def test_no_import_cycles_inside_the_learning_packages() -> None:
+    """conditions/ and policy/ have no cycle even through lazy or type-only imports (the GA and
+    its estimator once met through a lazy module ``__getattr__``)."""
+    for pkg in ("afford.conditions", "afford.policy"):
+        mods = {m: p for m, p in MODULES.items() if m.startswith(pkg + ".")}
+        graph = {m: {d for d in _afford_imports(p) if d in mods and d != m}
+                 for m, p in mods.items()}
+        done: set[str] = set()
+
+        def dfs(m: str, path: list[str]) -> None:
+            for d in sorted(graph[m]):
+                if d in path:
+                    raise AssertionError("cycle: " + " -> ".join(path[path.index(d):] + [d]))
+                if d not in done:
+                    dfs(d, [*path, d])
+            done.add(m)
+
+        for m in sorted(graph):
+            dfs(m, [m])
+
+
+def test_bounds_are_defined_once() -> None:
+    """The shared bounds live in afford/constants.py only (they were in three modules and a
+    literal in a fourth): no other module assigns one of its names or spells 2**63 - 1."""
+    import afford.constants as c
+
+    names = {n for n in vars(c) if n.isupper()}
+    for m, p in MODULES.items():
+        if m == "afford.constants":
+            continue
+        text = p.read_text(encoding="utf-8")
+        assert "2**63 - 1" not in text, f"{m} spells the largest seed itself"
+        for node in ast.parse(text).body:
+            targets = node.targets if isinstance(node, ast.Assign) else \
+                [node.target] if isinstance(node, ast.AnnAssign) else []
+            for t in targets:
+                assert not (isinstance(t, ast.Name) and t.id in names), f"{m} defines {t.id}"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from afford.conditions.ga import GAConfig
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.learn import (
     Condition,
     Conditions,

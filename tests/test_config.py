@@ -21,7 +21,7 @@ import pytest
 import yaml
 from pydantic import BaseModel
 
-from afford.conditions.ga import GAConfig
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.learn import ConditionsConfig
 from afford.config import MAX_BYTES, MAX_DEPTH, load_config, load_yaml, validate
 from afford.errors import ConfigError
@@ -406,7 +406,7 @@ def _world(**sections: dict[str, Any]) -> WorldConfig:
 
 def _dropped(cfg: WorldConfig, layouts: int) -> int:
     """Layouts (episode seeds 0..layouts-1 of run seed 0) in which the arena skipped an object."""
-    from afford.runs import episode_rng
+    from afford.seeds import episode_rng
     from afford.worlds.foraging.arena import World
 
     world = World(cfg)

@@ -19,7 +19,7 @@ SCRIPT = r"""
 import json, sys
 from pathlib import Path
 import numpy as np
-from afford.conditions.ga import GAConfig
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.learn import ConditionsConfig, learn_conditions
 from afford.worlds.foraging.config import load_world
 from afford.logs import read_log

@@ -14,9 +14,9 @@ from conftest import EXPLORE
 
 import afford.episode as engine
 from afford.episode import Episode, SinkBase, Step, run_episode
+from afford.evaluate import Evaluator
 from afford.policy.agent import Agent
-from afford.policy.evaluate import Evaluator
-from afford.runs import episode_rng
+from afford.seeds import episode_rng
 from afford.simulate import run_simulate
 from afford.tasks import TaskConfig, load_task
 from afford.train_policy import run_train_policy

@@ -13,8 +13,8 @@ from afford.policy.agent import Agent
 from afford.policy.explore import MBIEExplorer, PosteriorExplorer, RMaxExplorer, make_explorer
 from afford.policy.mdp import TableCache, solve, tables
 from afford.policy.model import Model
-from afford.policy.planning import value_iteration
 from afford.policy.states import build_representation
+from afford.policy.value_iteration import value_iteration
 from afford.tasks import TaskConfig, load_task
 from afford.worlds.foraging import KIND
 from afford.worlds.foraging.config import WorldConfig

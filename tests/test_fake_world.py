@@ -24,7 +24,7 @@ PIPELINE = textwrap.dedent("""
     import fake_world
     import afford.worlds as worlds
     worlds.register(fake_world.KIND)
-    from afford.conditions.ga import GAConfig
+    from afford.conditions.gaconfig import GAConfig
     from afford.conditions.learn import ConditionsConfig
     from afford.learn_conditions import load_conditions, run_learn_conditions
     from afford.simulate import run_simulate

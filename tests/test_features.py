@@ -145,7 +145,8 @@ def test_declared_comparisons_and_their_rule_text() -> None:
 
 def test_a_relation_of_the_language_is_learned() -> None:
     """Synthetic snapshot features: the outcome is 'x is no larger than the held object'."""
-    from afford.conditions.ga import GAConfig, evolve
+    from afford.conditions.ga import evolve
+    from afford.conditions.gaconfig import GAConfig
 
     lang = _lang_with_comparisons()
     rng = np.random.default_rng(2)

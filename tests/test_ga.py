@@ -9,7 +9,8 @@ import pytest
 
 from afford.conditions.estimator import RuleListClassifier
 from afford.conditions.features import FeatureSpace
-from afford.conditions.ga import GAConfig, evolve
+from afford.conditions.ga import evolve
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.rules import UNDETERMINED, RuleFormatError, RuleList
 
 

@@ -19,7 +19,7 @@ from conftest import EXPLORE  # noqa: E402
 from typer.testing import CliRunner
 
 from afford.cli import app
-from afford.conditions.ga import GAConfig
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.learn import (
     Condition,
     Conditions,
@@ -630,7 +630,7 @@ def test_evaluation_cache_equals_fresh_evaluations(tmp_path: Path, foraging: Wor
     """The evaluator re-simulates an episode only when a greedy action it took changed or a
     split since touched a state it passed through; every cached evaluation must equal a fresh
     one (all episodes re-simulated), before and after splits."""
-    from afford.policy.evaluate import Evaluator
+    from afford.evaluate import Evaluator
 
     task = small_task.model_copy(deep=True)
     task.evaluation.every = 10

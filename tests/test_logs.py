@@ -451,7 +451,7 @@ def test_foraging_snapshots_are_decoded_strictly(small_log: Path) -> None:
 def test_learning_from_streamed_features_is_identical(small_log: Path) -> None:
     import numpy as np
 
-    from afford.conditions.ga import GAConfig
+    from afford.conditions.gaconfig import GAConfig
     from afford.conditions.learn import (
         ConditionsConfig,
         convergence,

@@ -373,7 +373,7 @@ def test_drawing_of_a_layout() -> None:
 # ---------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def pipeline(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    from afford.conditions.ga import GAConfig
+    from afford.conditions.gaconfig import GAConfig
     from afford.conditions.learn import ConditionsConfig
     from afford.learn_conditions import load_conditions, run_learn_conditions
     from afford.replay import run_replay

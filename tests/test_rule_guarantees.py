@@ -22,7 +22,8 @@ from hypothesis import strategies as st
 
 from afford.conditions.estimator import RuleListClassifier
 from afford.conditions.features import Feature, FeatureSpace
-from afford.conditions.ga import GAConfig, evolve
+from afford.conditions.ga import evolve
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.problem import Problem
 from afford.conditions.rules import Rule, RuleList
 

@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from afford import figures, summary
-from afford.policy import evaluate
+from afford import evaluate, figures, summary
 from afford.stats import CONFIDENCE, mean_ci, t_quantile
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 
 from afford.conditions.features import FeatureSpace
-from afford.conditions.ga import GAConfig, evolve
+from afford.conditions.ga import evolve
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.rules import UNDETERMINED
 
 _GA_PARAMS = tuple(GAConfig.model_fields)

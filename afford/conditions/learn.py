@@ -32,10 +32,12 @@ from pydantic import Field
 
 from afford.conditions.bands import NoisyBoundaries, add_bands, prune_chance_tests
 from afford.conditions.features import FeatureLanguage
-from afford.conditions.ga import GAConfig, evolve
+from afford.conditions.ga import evolve
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.rules import UNDETERMINED, RuleFormatError, RuleList
 from afford.conditions.stream import OUTCOME_CLASSES, SkillFeatures
 from afford.config import dump_config
+from afford.constants import MAX_SEED
 from afford.errors import AffordError
 from afford.types import CONDITION_CHARS, Experience
 
@@ -74,7 +76,7 @@ class ConditionsConfig(NoisyBoundaries):
         description="purity threshold: a region whose majority outcome share is below tau is "
                     "labelled undetermined (0.5 disables undetermined); [0.5, 1]",
     )
-    seed: int = Field(0, ge=0, le=2**63 - 1,
+    seed: int = Field(0, ge=0, le=MAX_SEED,
                       description="seed of the held-out split and the GA; [0, 2^63 - 1]")
 
 

@@ -34,7 +34,7 @@ from afford.conditions.features import FeatureSpace
 from afford.conditions.rules import Test, compare, make_test
 
 if TYPE_CHECKING:
-    from afford.conditions.ga import GAConfig
+    from afford.conditions.gaconfig import GAConfig
 
 GTest = tuple[int, str, float]
 GRule = tuple[GTest, ...]

@@ -162,7 +162,7 @@ def run_episode_planned(world: Any, task: Any, export: Export, planner: Planner,
                         sinks: list[Any], max_replans: int = 50,
                         retries: int = RETRIES) -> EpisodeReport:
     from afford.episode import Episode, EpisodeEnd, Step
-    from afford.runs import episode_rng
+    from afford.seeds import episode_rng
 
     vocab = export.vocabulary
     ep = Episode(world, task, episode_rng(task.evaluation.seed, index), index)

@@ -2,7 +2,7 @@
 
 Per experience: the agent labels source and destination snapshots with its representation, adds
 the experience to the model (eq. 10-12), re-plans (eq. 9) only what the experience changed
-(prioritized sweeping to a stated tolerance, :class:`afford.policy.planning.PrioritizedSweeping`,
+(prioritized sweeping to a stated tolerance, :class:`afford.policy.value_iteration.PrioritizedSweeping`,
 docs/splitting.md) and acts greedily next time (eq. 8). After a split
 (:mod:`afford.policy.splitter`), every past experience is relabelled, the model rebuilt and Q
 solved afresh.
@@ -24,8 +24,8 @@ import numpy as np
 from afford.policy.explore import make_explorer
 from afford.policy.mdp import TableCache, solve
 from afford.policy.model import Model
-from afford.policy.planning import PrioritizedSweeping, greedy, optimistic_q
 from afford.policy.states import AcquiredRepresentation, Representation
+from afford.policy.value_iteration import PrioritizedSweeping, greedy, optimistic_q
 from afford.tasks import TaskConfig
 from afford.types import Experience
 

@@ -10,8 +10,9 @@ from typing import Literal
 
 from pydantic import Field
 
-from afford.conditions.ga import GAConfig
+from afford.conditions.gaconfig import GAConfig
 from afford.config import StrictModel
+from afford.constants import MAX_TASK_EXPERIENCES
 
 
 class SplitConfig(StrictModel):
@@ -50,9 +51,14 @@ class SplitConfig(StrictModel):
                                             "grew by this factor; [1, 100]")
     max_splits: int = Field(8, ge=0, le=1000, description="upper bound on splits per run; "
                                                           "[0, 1000]")
+    #: The split classifier's GA is small and plain: one population, no beam-search starts or
+    #: relational tests, no significance rule, one-point crossover (the rule learner's search
+    #: before issue 14). Its own choice, not GAConfig's defaults: every figure of
+    #: docs/splitting.md was measured with it (configs/learner.yaml says the same).
     ga: GAConfig = Field(default_factory=lambda: GAConfig(
         population=30, generations=30, patience=8, max_rules=2, max_tests=2, init_rules=2,
-        rule_penalty=0.02, test_penalty=0.005, refine_every=10))
+        rule_penalty=0.02, test_penalty=0.005, refine_every=10, islands=1, beam=0,
+        significance=0.0, rule_crossover=0.0))
 
 
 class PosteriorConfig(StrictModel):
@@ -92,7 +98,7 @@ class GreedyConfig(StrictModel):
 class LearningConfig(StrictModel):
     """Online learning settings."""
 
-    experiences: int = Field(300, ge=1, le=100_000,
+    experiences: int = Field(300, ge=1, le=MAX_TASK_EXPERIENCES,
                              description="task experiences per run; [1, 100000] (shipped: 300, "
                                          "forage-red 1000)")
     epsilon: float = Field(0.0, ge=0, le=1, allow_inf_nan=False,

@@ -8,7 +8,7 @@ Three explorers, chosen by ``learning.explorer`` of a task config (``forage`` sh
 
 ``rmax``
     Optimism in the face of uncertainty, R-max with one visit (Brafman & Tennenholtz 2002): the
-    agent's optimistic Q (:func:`afford.policy.planning.value_iteration` with untried pairs worth
+    agent's optimistic Q (:func:`afford.policy.value_iteration.value_iteration` with untried pairs worth
     ``R_max / (1 - gamma)``) plus, at decision time, a count bonus ``bonus * R_max / sqrt(n(s, a))``
     on tried pairs, or the UCB1-style ``bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1))``
     on every pair (``bonus_kind: ucb``). The bonus is not propagated: a 0.06 gap between two
@@ -38,7 +38,7 @@ Three explorers, chosen by ``learning.explorer`` of a task config (``forage`` sh
     propagated to the states that lead to uncertain pairs.
 
 Every explorer takes a uniformly random action with probability ``epsilon`` first. Ties go to the
-earliest action (:func:`afford.policy.planning.greedy`). The draws use the agent's own
+earliest action (:func:`afford.policy.value_iteration.greedy`). The draws use the agent's own
 ``numpy.random.Generator``, so a run is a function of its seed.
 """
 
@@ -51,7 +51,7 @@ import numpy as np
 
 from afford.policy.config import LearningConfig
 from afford.policy.mdp import ExperienceSource, TableCache, solve
-from afford.policy.planning import greedy
+from afford.policy.value_iteration import greedy
 
 
 class AgentView(ExperienceSource, Protocol):

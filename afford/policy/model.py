@@ -187,7 +187,3 @@ class Model:
     def reward_sum(self, p: str, a: str) -> float:
         """Sum of r(e) over E_{a,p} (0.0 if untried)."""
         return self._r_sum.get((p, a), 0.0)
-
-    def max_abs_reward(self) -> float:
-        """Largest |R(p, a)| over tried pairs (0.0 for an empty model); handy for R_max."""
-        return max((abs(s / self._n[k]) for k, s in self._r_sum.items()), default=0.0)

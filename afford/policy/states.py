@@ -13,27 +13,13 @@ A spec is ``kind[:argument]``; :func:`build_representation` resolves it for a wo
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
 from afford.errors import AffordError
-
-
-class Representation(ABC):
-    """Maps snapshots to internal-state labels (strings)."""
-
-    name: str
-
-    @abstractmethod
-    def label(self, snapshot: Any) -> str:
-        """The internal state of one snapshot."""
-
-    def labels(self, snapshots: Iterable[Any]) -> list[str]:
-        """The internal states of many snapshots (override for a vectorised version)."""
-        return [self.label(s) for s in snapshots]
+from afford.worlds.representation import Representation
 
 
 def parse_spec(spec: object, choices: Sequence[str] = ("acquired",),

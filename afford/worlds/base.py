@@ -19,7 +19,7 @@ particular world.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -31,8 +31,8 @@ if TYPE_CHECKING:
     from pydantic import BaseModel
 
     from afford.conditions.features import FeatureLanguage
-    from afford.policy.states import Representation
     from afford.worlds.drawing import Drawing
+    from afford.worlds.representation import Representation
 
 
 @runtime_checkable
@@ -166,8 +166,3 @@ class WorldKind:
     #: the shipped exploration task ``afford simulate`` runs when no ``--task`` is given
     #: (a name for :func:`afford.resources.config_path`); None: the generic ``tasks/explore``
     exploration_task: str | None = None
-
-    def check_skills(self, skills: Sequence[str]) -> None:
-        if tuple(skills) != self.skills:
-            raise ValueError(f"world {self.name!r}: expected skills {list(self.skills)}, "
-                             f"got {list(skills)}")

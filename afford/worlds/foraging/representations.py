@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import math
 
-from afford.policy.states import Representation
 from afford.worlds.foraging.config import MAX_DISTANCE, WorldConfig
 from afford.worlds.foraging.types import Snapshot
+from afford.worlds.representation import Representation
 
 #: Labels of the expert representation, in the order of Figure 2(a).
 EXPERT_STATES: tuple[str, ...] = (

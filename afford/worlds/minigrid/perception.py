@@ -29,10 +29,6 @@ UNSEEN = -1
 _EMPTY, _FLOOR = OBJECT_TO_IDX["empty"], OBJECT_TO_IDX["floor"]
 
 
-def cell_code(type_idx: int, color_idx: int, state: int) -> int:
-    return int(type_idx) * 18 + int(color_idx) * 3 + int(state)
-
-
 def image_codes(image: np.ndarray) -> np.ndarray:
     """(V, V) int array of cell codes ``type * 18 + colour * 3 + state``."""
     img = np.asarray(image, dtype=np.int64)

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from afford.policy.states import Representation
 from afford.worlds.minigrid.types import Snapshot
+from afford.worlds.representation import Representation
 
 #: Largest distance bin (cells); views are at most 7 x 7 by default.
 MAX_BIN = 1000

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from afford.policy.model import Model
-from afford.policy.planning import (
+from afford.policy.value_iteration import (
     PrioritizedSweeping,
     greedy,
     optimistic_q,

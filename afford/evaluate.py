@@ -20,7 +20,7 @@ from typing import Any
 
 from afford.episode import run_episode
 from afford.policy.agent import Agent
-from afford.runs import episode_rng
+from afford.seeds import episode_rng
 from afford.stats import mean_ci
 from afford.tasks import TaskConfig
 
