@@ -165,6 +165,25 @@ def test_imports_point_down_the_layers() -> None:
     assert not bad, "\n".join(bad)
 
 
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """A cycle of ``graph`` (module -> modules it imports), or None."""
+    done: set[str] = set()
+
+    def dfs(m: str, path: list[str]) -> list[str] | None:
+        for d in sorted(graph[m]):
+            if d in path:
+                return path[path.index(d):] + [d]
+            if d not in done and (found := dfs(d, [*path, d])):
+                return found
+        done.add(m)
+        return None
+
+    for m in sorted(graph):
+        if found := dfs(m, [m]):
+            return found
+    return None
+
+
 def test_no_import_cycles_inside_the_learning_packages() -> None:
     """conditions/ and policy/ have no cycle even through lazy or type-only imports (the GA and
     its estimator once met through a lazy module ``__getattr__``)."""
@@ -172,18 +191,8 @@ def test_no_import_cycles_inside_the_learning_packages() -> None:
         mods = {m: p for m, p in MODULES.items() if m.startswith(pkg + ".")}
         graph = {m: {d for d in _afford_imports(p) if d in mods and d != m}
                  for m, p in mods.items()}
-        done: set[str] = set()
-
-        def dfs(m: str, path: list[str]) -> None:
-            for d in sorted(graph[m]):
-                if d in path:
-                    raise AssertionError("cycle: " + " -> ".join(path[path.index(d):] + [d]))
-                if d not in done:
-                    dfs(d, [*path, d])
-            done.add(m)
-
-        for m in sorted(graph):
-            dfs(m, [m])
+        found = _cycle(graph)
+        assert found is None, "cycle: " + " -> ".join(found or [])
 
 
 def test_bounds_are_defined_once() -> None:
