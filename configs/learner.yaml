@@ -50,7 +50,7 @@ split:                       # task-specific state splitting (paper 3.2, eq. 13-
     rule_penalty: 0.02       # fitness cost per rule (pressure towards general rules)
     test_penalty: 0.005      # fitness cost per test
     refine_every: 10         # refine thresholds of the best rule list every N generations
-    islands: 1               # one population (afford.conditions.ga.GAConfig's default: a split rule is small)
+    islands: 1               # one population: a split rule is small (GAConfig's defaults are the rule learner's search; the split classifier keeps the plain GA, its own choice)
     migrate_every: 10        # ring migration between islands every N generations (no effect with 1 island)
     beam: 0                  # no beam-search start lists or relational tests: the split classifier's GA is the plain one
     significance: 0.0        # only a boolean test with the same mask replaces a numeric one

@@ -56,14 +56,27 @@ def test_eleven_bit_multiplexer_in_one_default_fit(seed: int) -> None:
     assert clf.rule_list_.n_rules == 8  # one rule per address, default for the rest
 
 
-def test_legacy_search_is_the_pre_issue_14_ga() -> None:
-    """GAConfig's defaults keep the old search (islands 1, beam 0, one-point crossover only):
-    the split classifiers of train-policy and their tests depend on its exact behaviour."""
+def test_the_current_search_is_the_one_default() -> None:
+    """One way to learn a rule list (issue 23): GAConfig's defaults, the estimator's defaults
+    and configs/conditions.yaml's ``ga:`` are the same search (issue 14's). The split
+    classifier's plain GA is its own documented choice (SplitConfig), not a default."""
+    from afford.conditions.learn import ConditionsConfig
+    from afford.config import dump_config, load_config
+    from afford.policy.config import SplitConfig
+    from afford.resources import config_path
+
     cfg = GAConfig()
-    assert (cfg.islands, cfg.beam, cfg.rule_crossover, cfg.significance) == (1, 0, 0.0, 0.0)
+    assert (cfg.islands, cfg.beam, cfg.rule_crossover, cfg.significance) == (2, 8, 0.5, 1.5)
+    est = RuleListClassifier().get_params()
+    assert {k: est[k] for k in GAConfig.model_fields} == dump_config(cfg)
+    assert load_config(ConditionsConfig, config_path("conditions")).ga == cfg == \
+        ConditionsConfig().ga
+    plain = SplitConfig().ga
+    assert (plain.islands, plain.beam, plain.rule_crossover, plain.significance) == \
+        (1, 0, 0.0, 0.0)
     X, y = multiplexer(3)
-    old = evolve(X, y, cfg, np.random.default_rng(0)).rule_list
-    assert float(np.mean(old.predict(X) == y)) < 1.0  # the old GA misses it with this seed
+    rl = evolve(X, y, cfg, np.random.default_rng(0)).rule_list
+    assert float(np.mean(rl.predict(X) == y)) == 1.0  # the plain GA missed it with this seed
 
 
 def test_random_labels_inside_a_region_give_undetermined() -> None:

@@ -139,9 +139,9 @@ class RuleListClassifier:
     """An ordered rule list learned by the GA of afford.conditions.ga (paper 2.1).
 
     Parameters are the :class:`~afford.conditions.ga.GAConfig` fields (same bounds; see
-    configs/conditions.yaml for what each does). The defaults are GAConfig's except the search
-    of issue 14 is on: ``islands=2``, ``beam=8``, ``significance=1.5``, ``rule_crossover=0.5`` (configs/conditions.yaml
-    uses the same). Further parameters:
+    configs/conditions.yaml for what each does). The defaults are GAConfig's, the search of
+    issue 14 (configs/conditions.yaml sets the same; tests/test_ga.py keeps the three equal).
+    Further parameters:
 
     - ``tau``: purity threshold (paper 2.2); 0.5 = no undetermined label,
     - ``relations``: pairs of columns (indices, or names given to ``fit``) a rule may compare

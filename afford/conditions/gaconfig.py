@@ -14,6 +14,11 @@ from afford.config import StrictModel, key_error
 class GAConfig(StrictModel):
     """Settings of the genetic algorithm that evolves one rule list.
 
+    The defaults are the search of issue 14 (islands, beam-search covering starts, the
+    significance rule, rule-level crossover), as configs/conditions.yaml sets them. The GA
+    before it is ``islands=1, beam=0, significance=0, rule_crossover=0``: the split
+    classifier's small GA (:class:`afford.policy.config.SplitConfig`) keeps those as its own
+    measured choice.
 
     Bounds keep one GA run finite (population * generations rule-list evaluations over the
     data, at most 5000 * 10 000); cross-checks: ``elite`` and ``tournament`` <= ``population``,
@@ -57,7 +62,7 @@ class GAConfig(StrictModel):
                     "end); [0, 10000]",
     )
     islands: int = Field(
-        1, ge=1, le=16,
+        2, ge=1, le=16,
         description="independent populations of `population` rule lists each, with ring "
                     "migration of their best; [1, 16]",
     )
@@ -67,19 +72,19 @@ class GAConfig(StrictModel):
                     "island; [1, 10000]",
     )
     beam: int = Field(
-        0, ge=0, le=256,
+        8, ge=0, le=256,
         description="width of the beam search that builds the covering start lists and the "
                     "targeted-covering mutation (0: neither, and no relational tests: the "
                     "pre-issue-14 GA); [0, 256]",
     )
     significance: float = Field(
-        0.0, ge=0, le=10, allow_inf_nan=False,
+        1.5, ge=0, le=10, allow_inf_nan=False,
         description="a numeric or relational test is replaced by a boolean one unless it wins "
                     "more than significance * sqrt(changed samples) samples (0: only boolean "
                     "tests with the same mask replace it); [0, 10]",
     )
     rule_crossover: float = Field(
-        0.0, ge=0, le=1, allow_inf_nan=False,
+        0.5, ge=0, le=1, allow_inf_nan=False,
         description="share of crossovers that are rule-level (uniform over rules) instead of "
                     "one-point; [0, 1]",
     )

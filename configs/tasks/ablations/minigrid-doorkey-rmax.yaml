@@ -51,3 +51,7 @@ learning:
       rule_penalty: 0.02       # fitness cost per rule (pressure towards general rules)
       test_penalty: 0.005      # fitness cost per test
       refine_every: 10         # refine thresholds of the best rule list every N generations
+      islands: 1               # the plain GA the split classifier was measured with (GAConfig's defaults are the rule learner's search)
+      beam: 0                  # no beam-search start lists or relational tests
+      significance: 0.0        # only a boolean test with the same mask replaces a numeric one
+      rule_crossover: 0.0      # one-point crossover only
