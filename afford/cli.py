@@ -462,6 +462,9 @@ def experiment(
 def report(
     experiment_dir: Annotated[Path, typer.Argument(
         metavar="EXPERIMENT_DIR", help="folder of an `afford experiment` run")],
+    results: Annotated[Path | None, typer.Option(
+        "--results", metavar="FILE", help="also write the summary into this Markdown page "
+        "between its afford-report marker lines (e.g. docs/results.md)")] = None,
 ) -> None:
     """Rebuild the figures and summaries of an experiment folder from its job folders."""
     if not experiment_dir.is_dir():
@@ -469,7 +472,7 @@ def report(
     _warnings_to_console()
     from afford.report import run_report
 
-    run_report(experiment_dir, console=_console())
+    run_report(experiment_dir, console=_console(), results=results)
 
 
 @config_app.command("list")

@@ -72,7 +72,7 @@ from afford.report import (
 )
 from afford.resources import config_dir, config_path
 from afford.runs import check_resumable_dir, folder_lock
-from afford.summary import ExpectedSplit
+from afford.summary import ExpectedSplit, Targets
 
 # ---------------------------------------------------------------------------------------------
 # Config
@@ -144,9 +144,13 @@ class ExperimentConfig(StrictModel):
     figure1: Figure1Config = Field(default_factory=Figure1Config)
     tasks: list[Path] = Field(default_factory=lambda: [config_path("tasks/forage")],
                               min_length=1, max_length=100)
-    reference: dict[str, str] = Field(default_factory=lambda: {"forage": "expert"})
+    reference: dict[str, str] = Field(
+        default_factory=dict, description="per task name: the representation whose mean final "
+                                          "return is the reference (unlisted: 'best')")
     expected_splits: dict[str, ExpectedSplit] = Field(
         default_factory=dict, description="per task name: the split it is built to need")
+    targets: dict[str, Targets] = Field(
+        default_factory=dict, description="per task name: the checks summary.md writes")
     representations: list[str] = Field(
         default_factory=lambda: ["acquired", "expert", "discretized:1", "discretized:10",
                                  "discretized:50", "discretized:100"], min_length=1,
@@ -258,7 +262,7 @@ def check_referenced(cfg: ExperimentConfig, source: str) -> None:
             if t not in names:
                 raise ConfigError(f"{source}: key '{key}': expected task names from {names}, "
                                   f"got {t!r}")
-    for key in ("reference", "expected_splits"):
+    for key in ("reference", "expected_splits", "targets"):
         for t in getattr(cfg, key):
             if t not in names:
                 raise ConfigError(f"{source}: key '{key}.{t}': expected one of the task names "

@@ -13,7 +13,9 @@
   train run, ``convergence.csv`` of the sparse conditions run (Figure 1).
 
 ``afford experiment`` ends by calling :func:`run_report`, so this is the one way figures and
-summaries are made. This module imports nothing from :mod:`afford.experiment`: the experiment
+summaries are made. ``afford report EXP --results docs/results.md`` also writes the summary into
+a Markdown page between two marker lines (:func:`write_results_page`), leaving the rest of the
+page as it is: the repository's measured results are regenerated, not retyped. This module imports nothing from :mod:`afford.experiment`: the experiment
 depends on the report, never the reverse.
 
 Results index (``results.json``; ``results.csv`` holds its ``train`` rows as a flat table)::
@@ -55,6 +57,7 @@ from afford.summary import (
     ExpectedSplit,
     RepSummary,
     Split,
+    Targets,
     TaskSummary,
     fig3_name,
     fig4_name,
@@ -205,6 +208,7 @@ class ReportConfig(BaseModel):
     representations: list[str] = Field(min_length=1)
     reference: dict[str, str] = Field(default_factory=dict)
     expected_splits: dict[str, ExpectedSplit] = Field(default_factory=dict)
+    targets: dict[str, Targets] = Field(default_factory=dict)
 
 
 class _Resolved(BaseModel):
@@ -252,10 +256,56 @@ def _param(entry: JobEntry, key: str, name: str) -> Any:
     return entry.params[key]
 
 
-def run_report(exp_dir: Path, console: Console | None = None) -> Path:
+#: The marker lines of the generated part of a results page (``--results``).
+RESULTS_BEGIN = "<!-- afford report: generated from here to the end marker; do not edit -->"
+RESULTS_END = "<!-- afford report: end -->"
+
+
+def write_results_page(page: Path, summary_md: str, exp_name: str) -> Path:
+    """Put ``summary_md`` (headings one level down) between the marker lines of ``page``.
+
+    A new page holds only the generated part; an existing one keeps everything outside the
+    markers. An existing page without exactly one pair of markers is an error, not replaced."""
+    page = Path(page)
+    parts = _results_parts(page)
+    body = "\n".join("#" + line if line.startswith("#") else line
+                     for line in summary_md.rstrip("\n").split("\n"))
+    block = (f"{RESULTS_BEGIN}\n\nFrom the experiment folder `{exp_name}` "
+             f"(`afford report {exp_name} --results {page.name}`).\n\n{body}\n\n{RESULTS_END}")
+    if parts is None:
+        return write_text(page, block + "\n")
+    return write_text(page, parts[0] + block + parts[1])
+
+
+def _results_parts(page: Path) -> tuple[str, str] | None:
+    """The text before and after the generated part of an existing results page (None: a new
+    page); a one-line error for a page that cannot hold one."""
+    if not page.parent.is_dir():
+        raise AffordError(f"{page}: --results: the folder {page.parent} does not exist")
+    if not page.exists():
+        return None
+    if not page.is_file():
+        raise AffordError(f"{page}: --results: expected a Markdown file, got a folder")
+    try:
+        text = page.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise AffordError(f"{page}: --results: cannot read the page ({e})") from None
+    if text.count(RESULTS_BEGIN) != 1 or text.count(RESULTS_END) != 1 \
+            or text.index(RESULTS_BEGIN) > text.index(RESULTS_END):
+        raise AffordError(f"{page}: --results: expected one {RESULTS_BEGIN!r} line and after it "
+                          f"one {RESULTS_END!r} line (the generated part); the page is unchanged")
+    head, rest = text.split(RESULTS_BEGIN)
+    return head, rest.split(RESULTS_END, 1)[1]
+
+
+def run_report(exp_dir: Path, console: Console | None = None,
+               results: Path | None = None) -> Path:
     """Write every figure, ``summary.md`` and ``summary.csv`` of the experiment in ``exp_dir``
-    from the folder alone; print the summary table on ``console``. Returns ``summary.md``."""
+    from the folder alone; print the summary table on ``console``; with ``results``, also put
+    the summary into that page (:func:`write_results_page`). Returns ``summary.md``."""
     exp_dir = Path(exp_dir)
+    if results is not None:
+        _results_parts(Path(results))  # a page that cannot take the summary fails first
     index = read_results_index(exp_dir)
     if index.pending:
         n, shown = len(index.pending), ", ".join(index.pending[:3])
@@ -308,7 +358,8 @@ def run_report(exp_dir: Path, console: Console | None = None) -> Path:
                                f"Acquired state space and policy, task {task}, seed {seed} "
                                "(cf. paper Figure 2(b))")
             n_figs += 1
-        tasks.append(TaskSummary(task, experiences, rows, ref_rep, ref_name, expected, seed))
+        tasks.append(TaskSummary(task, experiences, rows, ref_rep, ref_name, expected, seed,
+                                 cfg.targets.get(task)))
 
     md = summary_markdown(
         cfg.name, index.seeds, _param(index.exploration, "experiences", "exploration"),
@@ -318,6 +369,8 @@ def run_report(exp_dir: Path, console: Console | None = None) -> Path:
     all_rows: list[RepSummary] = [r for ts in tasks for r in ts.rows]
     write_csv(exp_dir / "summary.csv", SUMMARY_CSV_HEADER, summary_csv_rows(all_rows))
     write_csv(exp_dir / "reach.csv", REACH_CSV_HEADER, reach_csv_rows(all_rows, index.seeds))
+    if results is not None:
+        write_results_page(results, md, exp_dir.resolve().name)
     if console is not None:
         console.print(summary_table(all_rows))
         console.print(f"wrote {out}, {exp_dir / 'summary.csv'} and {n_figs} figures "
@@ -326,4 +379,5 @@ def run_report(exp_dir: Path, console: Console | None = None) -> Path:
 
 
 __all__ = ["RESULTS_CSV", "RESULTS_JSON", "JobEntry", "ReportConfig", "ResultsIndex",
-           "TrainEntry", "TrainRun", "read_results_index", "run_report", "write_results_index"]
+           "TrainEntry", "TrainRun", "read_results_index", "run_report", "write_results_index",
+           "write_results_page"]

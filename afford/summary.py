@@ -14,11 +14,11 @@ above* (the first evaluation point from which the return stays >= 0.95 x referen
 later point, so a lucky single evaluation does not count). ``summary.csv``'s
 ``experiences_to_95`` is the mean stays-above over the seeds that get there (``seeds_reached_95``
 counts them); ``summary.md`` adds the median of both over every seed, a seed that never gets
-there counted as never, and ``reach.csv`` has both per seed. The reference is the expert
-representation's mean final return for the paper's ``forage`` task and the best
-representation's mean final return for the other tasks (the expert 5-state space cannot see
-colour or shape, so it is only an expert-*style* baseline there); the config's ``reference``
-mapping can change this per task.
+there counted as never, and ``reach.csv`` has both per seed. The reference is the mean final
+return of the representation the experiment config's ``reference`` mapping names for a task
+(the paper experiment: ``expert`` for ``forage``), else the best representation's. A task's
+expected split (``expected_splits``) and targets (``targets``, :class:`Targets`) are experiment
+config data too: nothing here names a world or a task.
 
 Size: over 420 lines (the summary rows, summary.md with its target checks and the CSV rows share
 :class:`RepSummary`'s layout, so they stay together; the metrics are in :mod:`afford.metrics`,
@@ -41,6 +41,7 @@ from pydantic import Field
 from rich.table import Table
 
 from afford.config import StrictModel
+from afford.constants import MAX_TASK_EXPERIENCES
 from afford.metrics import REACH_SHARE, Reach, first_crossing, median_all, reach, stays_above
 from afford.stats import mean_ci  # the one confidence interval (Student t, scipy's quantile)
 
@@ -119,6 +120,31 @@ class ExpectedSplit(StrictModel):
         parts = [f"by {self.action}" if self.action else "by any action",
                  f"({self.kind})" if self.kind else "", f"on {self.feature}" if self.feature else ""]
         return " ".join(p for p in parts if p)
+
+
+class Targets(StrictModel):
+    """A task's targets, written into summary.md as yes / no checks (unset: not checked).
+
+    Data of the experiment config (``targets.<task>``), not of the code: the checks are the
+    same for any world and task; the numbers are a project's goals."""
+
+    first_crossing: int | None = Field(
+        None, ge=0, le=MAX_TASK_EXPERIENCES,
+        description="acquired first crosses 95% of the reference (median over every seed) "
+                    "within this many experiences")
+    stays_above: int | None = Field(
+        None, ge=0, le=MAX_TASK_EXPERIENCES,
+        description="acquired stays above 95% of the reference from this many experiences on "
+                    "(median over every seed)")
+    none_below_at_500: bool = Field(
+        False, description="no acquired seed below 95% of the reference at 500 experiences")
+    discretized_below_at_300: float | None = Field(
+        None, gt=0, le=10, allow_inf_nan=False,
+        description="every discretized representation's return at 300 experiences below this "
+                    "share of the reference's final return")
+    states_at_500: float | None = Field(
+        None, ge=0, le=1e6, allow_inf_nan=False,
+        description="acquired visits at most this many states at 500 experiences (mean)")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -214,13 +240,13 @@ def _n(x: float | None, fmt: str = ".3f") -> str:
 def graph_seed(seeds: Sequence[int], task: str, splits: Sequence[list[Split]],
                expected: ExpectedSplit | None = None) -> int:
     """The seed whose acquired state graph is drawn: the first seed whose run made the task's
-    expected split (without one: for ``forage`` a rule on size, the paper's split; for other
-    tasks a reinforcement-interval split, eq. 14); else the first seed with any split, else the
-    first seed. ``splits`` holds the split records of each seed, in the order of ``seeds``."""
+    expected split (without one: a reinforcement-interval split, eq. 14); else the first seed
+    with any split, else the first seed. ``splits`` holds the split records of each seed, in
+    the order of ``seeds``."""
     def wanted(x: Split) -> bool:
         if expected is not None:
             return expected.matches(x)
-        return "size(" in x["rule"] if task == "forage" else x["kind"] == "reinforcement"
+        return x["kind"] == "reinforcement"
 
     for s, sp in zip(seeds, splits, strict=True):
         if any(wanted(x) for x in sp):
@@ -260,6 +286,7 @@ class TaskSummary:
     reference_name: str             # the representation the reference return came from
     expected: ExpectedSplit | None
     graph_seed: int | None          # seed of the drawn acquired state graph (None: not drawn)
+    targets: Targets | None = None  # the experiment config's targets.<task>
 
 
 def summary_markdown(name: str, seeds: Sequence[int], exploration_experiences: int,
@@ -278,8 +305,9 @@ def summary_markdown(name: str, seeds: Sequence[int], exploration_experiences: i
            "gives the median of both over every seed (a seed that never gets there counts as "
            "never: `-` when most seeds never did; in brackets the seeds that did) and the mean "
            "stays-above over the seeds that get there (`summary.csv`'s `experiences_to_95`); "
-           "`reach.csv` has both per seed. The reference is the expert's mean final return for "
-           "`forage` and the best representation's mean final return for other tasks. Final "
+           "`reach.csv` has both per seed. The reference is the mean final return of the "
+           "representation the experiment config's `reference` names for the task, else of the "
+           "best representation. Final "
            "return: mean over seeds with a 95% Student t interval. A row `acquired@N` is "
            "acquired over conditions learned from an N-experience exploration log (another "
            "labelling; `labellings` of the experiment config).", ""]
@@ -290,10 +318,10 @@ def summary_markdown(name: str, seeds: Sequence[int], exploration_experiences: i
         md.append(f"Reference return: {ref_val:.3f} ({ts.reference_name}"
                   f"{' mean final return' if ts.reference_rep != 'best' else ', the best mean final return'}"
                   f"); 95% of it: {REACH_SHARE * ref_val:.3f}.")
-        if task != "forage" and "expert" in representations:
-            md.append("Note: `expert` is the paper's hand-designed 5-state space for `forage`; it "
-                      "cannot see colour or shape, so for this task it is only an expert-*style* "
-                      "baseline, not an optimal representation.")
+        if ts.reference_rep != "expert" and "expert" in representations:
+            md.append("Note: `expert` is the world's hand-designed state space, not this task's "
+                      "reference: it need not see what this task rewards, so here it is only an "
+                      "expert-*style* baseline, not an optimal representation.")
         if ts.expected is not None:
             md.append(f"Expected split (`expected_splits.{task}`): {ts.expected.describe()}; "
                       "*seeds with expected split* counts the seeds whose run made one.")
@@ -315,8 +343,8 @@ def summary_markdown(name: str, seeds: Sequence[int], exploration_experiences: i
             f"State graph: `figures/{graph_name(task)}.png` (acquired, seed {ts.graph_seed}).")
         md += ["", f"Figures: `figures/{fig3_name(task)}.png`, `figures/{fig4_name(task)}.png` "
                "(CSV next to each). " + graph_note, ""]
-        if task == "forage":
-            md += _targets(rows)
+        if ts.targets is not None:
+            md += _targets(task, rows, ts.targets)
     if figure1:
         md += ["## Figure 1", "", f"`figures/{FIG1}.png` (CSV: "
                f"`figures/{FIG1}.csv`): held-out misclassified and undetermined share of "
@@ -347,40 +375,46 @@ def _median(x: float | None) -> str:
     return "-" if x is None or not math.isfinite(x) else f"{x:.0f}"
 
 
-def _targets(rows: list[RepSummary]) -> list[str]:
-    """The issue's targets as checks (forage task; medians over every seed, afford.metrics)."""
-    by = {r.representation: r for r in rows}
-    out = ["Targets (forage):", ""]
-    exp = by.get("expert")
+def _targets(task: str, rows: list[RepSummary], t: Targets) -> list[str]:
+    """The task's targets (``targets.<task>``) as checks (medians over every seed, afford.metrics)."""
+    out = [f"Targets ({task}):", ""]
     acquired = [r for r in rows if r.representation.split("@")[0] == "acquired"]
-    if exp is not None:
-        for acq in acquired:
-            f, st = acq.median_first_crossing, acq.median_stays_above
-            ok_f = f is not None and f <= 50
-            ok_s = st is not None and st <= 75
-            out.append(f"- {acq.representation} reaches 95% of the expert's final return (first "
-                       f"crossing, median over every seed) within 50 experiences: {'yes' if ok_f else 'no'} (median "
-                       f"{_median(f)}, {acq.crossed}/{acq.seeds} seeds crossed); stays above "
-                       f"from <= 75: {'yes' if ok_s else 'no'} (median {_median(st)}, "
+
+    def yes(ok: bool) -> str:
+        return "yes" if ok else "no"
+
+    for acq in acquired:
+        f, st = acq.median_first_crossing, acq.median_stays_above
+        if t.first_crossing is not None:
+            out.append(f"- {acq.representation} reaches 95% of the reference (first crossing, "
+                       f"median over every seed) within {t.first_crossing} experiences: "
+                       f"{yes(f is not None and f <= t.first_crossing)} (median {_median(f)}, "
+                       f"{acq.crossed}/{acq.seeds} seeds crossed)")
+        if t.stays_above is not None:
+            out.append(f"- {acq.representation} stays above from <= {t.stays_above}: "
+                       f"{yes(st is not None and st <= t.stays_above)} (median {_median(st)}, "
                        f"{acq.reached}/{acq.seeds} seeds)")
-            if acq.finals_at_500 is not None:
-                target = REACH_SHARE * acq.reference
-                low = sum(v < target - 1e-12 for v in acq.finals_at_500)
-                out.append(f"- {acq.representation}: no seed below 95% of the expert at 500 "
-                           f"experiences: {'yes' if low == 0 else 'no'} ({low}/{acq.seeds} "
-                           "below)")
+        if t.none_below_at_500 and acq.finals_at_500 is not None:
+            target = REACH_SHARE * acq.reference
+            low = sum(v < target - 1e-12 for v in acq.finals_at_500)
+            out.append(f"- {acq.representation}: no seed below 95% of the reference at 500 "
+                       f"experiences: {yes(low == 0)} ({low}/{acq.seeds} below)")
+    if t.discretized_below_at_300 is not None and rows:
+        bound = t.discretized_below_at_300 * rows[0].reference
         for r in rows:
             if r.representation.startswith("discretized"):
                 v = r.return_at_300
-                ok = v is not None and v < 0.8 * exp.final_return
-                out.append(f"- {r.representation} below 80% of the expert's final return at 300 "
-                           f"experiences: {'yes' if ok else 'no' if v is not None else 'n/a'} "
-                           f"({_n(v)} vs {0.8 * exp.final_return:.3f})")
-    for acq in acquired:
-        v = acq.states_at_500
-        out.append(f"- {acq.representation} visits <= 8 states at 500 experiences: "
-                   f"{'n/a (runs shorter than 500)' if v is None else ('yes' if v <= 8 else 'no')}"
-                   f"{'' if v is None else f' (mean {v:.1f})'}")
+                out.append(f"- {r.representation} below {t.discretized_below_at_300:.0%} of the "
+                           f"reference's final return at 300 experiences: "
+                           f"{yes(v < bound) if v is not None else 'n/a'} ({_n(v)} vs "
+                           f"{bound:.3f})")
+    if t.states_at_500 is not None:
+        for acq in acquired:
+            v = acq.states_at_500
+            out.append(f"- {acq.representation} visits <= {t.states_at_500:g} states at 500 "
+                       "experiences: "
+                       f"{'n/a (runs shorter than 500)' if v is None else yes(v <= t.states_at_500)}"
+                       f"{'' if v is None else f' (mean {v:.1f})'}")
     return out + [""]
 
 
@@ -418,6 +452,6 @@ def summary_table(rows: Sequence[RepSummary]) -> Table:
     return t
 
 
-__all__ = ["REACH_CSV_HEADER", "REACH_SHARE", "Curve", "ExpectedSplit", "RepSummary", "TaskSummary",
+__all__ = ["REACH_CSV_HEADER", "REACH_SHARE", "Curve", "ExpectedSplit", "RepSummary", "Targets", "TaskSummary",
            "experiences_to_cross", "experiences_to_reach", "graph_seed", "reach_csv_rows", "mean_ci", "read_curve", "summarize_task",
            "summary_csv_rows", "summary_markdown", "summary_table"]

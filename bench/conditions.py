@@ -83,7 +83,8 @@ def bench_sizes(exps: list[Experience], sizes: list[int], cfg: ConditionsConfig,
     for n in sizes:
         sub = exps[:n]
         t0 = time.perf_counter()
-        conds = learn_conditions(sub, cfg, np.random.default_rng(cfg.seed), skills, language)
+        conds = learn_conditions(sub, cfg, np.random.default_rng(cfg.seed), skills, language,
+                                 world=world_kind.name)
         ga_time = time.perf_counter() - t0
         data = _prepare(sub, cfg.held_out, np.random.default_rng(cfg.seed), skills,
                         language)  # same split
@@ -131,7 +132,7 @@ def bench_legacy(exps: list[Experience], n: int, cfg: ConditionsConfig, world_ki
         for name, c in (("issue-14 search", cfg), ("pre-issue-14", legacy)):
             w0, c0 = time.perf_counter(), time.process_time()
             conds = learn_conditions(exps[:n], c, np.random.default_rng(c.seed), skills,
-                                     language)
+                                     language, world=world_kind.name)
             times[name].append((time.process_time() - c0, time.perf_counter() - w0))
             texts.append({k: v.rule_list.lines() for k, v in conds.conditions.items()})
         same = same and texts[0] == texts[1]

@@ -220,7 +220,7 @@ def main() -> None:
                 cfg = cfg.model_copy(update={"seed": seed})
                 t0 = time.perf_counter()
                 conds = learn_conditions(exps, cfg, np.random.default_rng(seed), kind.skills,
-                                         kind.language)
+                                         kind.language, world=kind.name)
                 row, wrong = evaluate(conds, test, ga_wrong)
                 if variant == "ga":
                     ga_wrong = wrong

@@ -211,3 +211,18 @@ def test_bounds_are_defined_once() -> None:
                 [node.target] if isinstance(node, ast.AnnAssign) else []
             for t in targets:
                 assert not (isinstance(t, ast.Name) and t.id in names), f"{m} defines {t.id}"
+
+
+def test_generic_code_names_no_world_or_task() -> None:
+    """The summary, the report and the rule learner name no world or task: targets, expected
+    splits and references are experiment-config data, a world's name comes from its kind."""
+    generic = [PKG / "summary.py", PKG / "report.py", *(PKG / "conditions").rglob("*.py")]
+    for p in generic:
+        tree = ast.parse(p.read_text(encoding="utf-8"))
+        docs = {id(n.value) for n in ast.walk(tree) if isinstance(n, ast.Expr)}  # docstrings
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                    and id(node) not in docs:
+                v = node.value
+                assert v not in ("forage", "foraging", "minigrid") and "size(" not in v, \
+                    f"{p.relative_to(PKG)} names {v!r}"

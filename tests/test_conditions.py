@@ -62,7 +62,7 @@ TABLE1 = {  # paper Table 1 (find.pre undetermined where nothing is visible, pap
 def table1() -> Conditions:
     empty = Scores(0, None, 0.0, 0.0)
     return Conditions({n: Condition(n, RuleList.from_dict(TABLE1[n], SNAPSHOT_SPACE), empty, empty)
-                       for n in CONDITION_NAMES}, KIND.skills, KIND.language, seed=0)
+                       for n in CONDITION_NAMES}, KIND.skills, KIND.language, KIND.name, seed=0)
 
 
 def snap(visible: tuple[SeenObject, ...] = (), held: HeldObject | None = None) -> Snapshot:
@@ -206,7 +206,8 @@ def test_internal_state_strings_of_hand_made_snapshots() -> None:
 
 def test_learns_table1_from_synthetic_experiences() -> None:
     exps = synthetic_experiences(1500)
-    c = learn_conditions(exps, FAST, np.random.default_rng(0), KIND.skills, KIND.language)
+    c = learn_conditions(exps, FAST, np.random.default_rng(0), KIND.skills, KIND.language,
+                         world=KIND.name)
     pick = c.conditions["pick.pre"]
     thresholds = {(t.f, t.op): t.value for r in pick.rule_list.rules for t in r.tests}
     size = [v for (f, _), v in thresholds.items() if FEATURE_NAMES[f] == "size"]
@@ -228,8 +229,10 @@ def test_learns_table1_from_synthetic_experiences() -> None:
 
 def test_same_seed_same_conditions() -> None:
     exps = synthetic_experiences(300, seed=4)
-    a = learn_conditions(exps, FAST, np.random.default_rng(7), KIND.skills, KIND.language)
-    b = learn_conditions(exps, FAST, np.random.default_rng(7), KIND.skills, KIND.language)
+    a = learn_conditions(exps, FAST, np.random.default_rng(7), KIND.skills, KIND.language,
+                         world=KIND.name)
+    b = learn_conditions(exps, FAST, np.random.default_rng(7), KIND.skills, KIND.language,
+                         world=KIND.name)
     assert a.to_dict() == b.to_dict()
 
 
@@ -238,7 +241,8 @@ def test_same_seed_same_conditions() -> None:
 
 def test_conditions_yaml_round_trip(tmp_path: Path) -> None:
     c = learn_conditions(synthetic_experiences(300, seed=1), FAST, np.random.default_rng(0),
-                         KIND.skills, KIND.language)
+                         KIND.skills, KIND.language,
+                         world=KIND.name)
     c.sources = [{"path": "x.mcap", "sha256": "0" * 64, "experiences": 1200, "truncated": False}]
     p = save_conditions(c, tmp_path / "conditions.yaml")
     text = p.read_text()

@@ -35,7 +35,7 @@ run_simulate(world, load_task(root / "configs" / "tasks" / "explore.yaml"), out 
              experiences=300, seed=5, progress=False)
 conds = learn_conditions(read_log(out / "sim").experiences,
                          ConditionsConfig(ga=GAConfig(population=20, generations=20, patience=6)),
-                         np.random.default_rng(0), KIND.skills, KIND.language)
+                         np.random.default_rng(0), KIND.skills, KIND.language, world=KIND.name)
 path = save_conditions(conds, out / "conditions.yaml")
 task = load_task(root / "configs" / "tasks" / "forage.yaml")
 task.evaluation.episodes = 3

@@ -88,7 +88,7 @@ def hand_conditions() -> Conditions:
     rls["drop.pre"] = _rule("holding", "==", 1.0)
     sc = Scores(0, None, 0.0, 0.0)
     return Conditions({n: Condition(n, rl, sc, sc) for n, rl in rls.items()}, KIND.skills,
-                      KIND.language)
+                      KIND.language, KIND.name)
 
 
 def snap(size: float | None = None, dist: float = 1000.0, color: str = "red",
@@ -302,7 +302,8 @@ def conditions_file(tmp_path_factory: pytest.TempPathFactory, foraging: WorldCon
     run_simulate(foraging, EXPLORE, d / "sim", experiences=400, seed=5, progress=False)
     exps = read_log(d / "sim").experiences
     cfg = ConditionsConfig(ga=GAConfig(population=30, generations=40, patience=10))
-    conds = learn_conditions(exps, cfg, np.random.default_rng(0), KIND.skills, KIND.language)
+    conds = learn_conditions(exps, cfg, np.random.default_rng(0), KIND.skills, KIND.language,
+                             world=KIND.name)
     return save_conditions(conds, d / "conditions.yaml")
 
 

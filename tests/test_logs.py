@@ -467,7 +467,8 @@ def test_learning_from_streamed_features_is_identical(small_log: Path) -> None:
     world, feats, sources = read_features([small_log])
     assert world == "foraging" and sources[0]["experiences"] == 150
     assert feats.table.n < 2 * len(exps)  # a step's source row is the previous destination's
-    a = learn_conditions(exps, cfg, np.random.default_rng(4), KIND.skills, KIND.language)
+    a = learn_conditions(exps, cfg, np.random.default_rng(4), KIND.skills, KIND.language,
+                         world=KIND.name)
     b = learn_conditions_from_features(feats, cfg, np.random.default_rng(4))
     assert a.to_dict() == b.to_dict()
     assert convergence(exps, cfg, np.random.default_rng(1), KIND.skills, KIND.language,

@@ -49,6 +49,7 @@ def _small_config(tmp: Path, **changes: object) -> Path:
     cfg["representations"] = ["acquired", "expert", "discretized:100"]
     cfg["expected_splits"]["forage-red"] = {"action": "pick", "kind": "reinforcement",
                                             "feature": "color"}
+    cfg["targets"] = {"forage": {"first_crossing": 40, "states_at_500": 6}}
     cfg.update(changes)
     path.write_text(yaml.safe_dump(cfg))
     return path
@@ -164,7 +165,13 @@ def test_summary_md_sections(small_run: tuple[Path, Path, ExperimentResult]) -> 
     assert "## Task `forage-red` (15 experiences per run)" in md
     assert ", the best mean final return); 95% of it" in md  # forage-red: reference 'best'
     assert "Expected split (`expected_splits.forage-red`): by pick (reinforcement) on color" in md
-    assert "Targets (forage):" in md and "## Figure 1" in md
+    assert "## Figure 1" in md
+    # the targets are the config's (targets.forage), checked only where given: no task's name
+    # or numbers come from the code (issue 23)
+    forage, red = md.split("## Task `forage-red`")
+    assert "Targets (forage):" in forage and "Targets" not in red
+    assert "within 40 experiences" in forage and "visits <= 6 states" in forage
+    assert "stays above from" not in forage and "below 80%" not in forage
 
 
 @pytest.fixture
@@ -261,3 +268,31 @@ def test_experiment_without_figure1_or_acquired(tmp_path: Path) -> None:
     shutil.rmtree(out / "figures")
     run_report(out)
     assert _outputs(out) == before
+
+
+def test_report_writes_the_results_page_between_its_markers(copy_of: Path,
+                                                            tmp_path: Path) -> None:
+    """``afford report EXP --results docs/results.md``: the summary goes between the marker
+    lines, the hand-written rest of the page stays; a re-run gives the same bytes; a page
+    without markers is refused unchanged (issue 23: measured results regenerated, not retyped)."""
+    from afford.report import RESULTS_BEGIN, RESULTS_END
+
+    page = tmp_path / "results.md"
+    run_report(copy_of, results=page)
+    text = page.read_text()
+    assert text.startswith(RESULTS_BEGIN) and text.rstrip().endswith(RESULTS_END)
+    assert "## afford experiment `small`" in text and "### Task `forage`" in text
+    assert f"`afford report {copy_of.name} --results results.md`" in text
+    assert str(tmp_path) not in text  # no machine path
+    page.write_text("# Results\n\nmeasured by hand\n\n" + text + "\nafter\n")
+    run_report(copy_of, results=page)
+    first = page.read_bytes()
+    assert first.startswith(b"# Results\n\nmeasured by hand\n\n") and first.endswith(b"\nafter\n")
+    assert first.count(RESULTS_BEGIN.encode()) == 1
+    run_report(copy_of, results=page)
+    assert page.read_bytes() == first
+    bare = tmp_path / "bare.md"
+    bare.write_text("# no markers\n")
+    with pytest.raises(AffordError, match=r"bare.md: --results: expected one .* unchanged$"):
+        run_report(copy_of, results=bare)
+    assert bare.read_text() == "# no markers\n"

@@ -138,7 +138,7 @@ class Conditions:
     conditions: dict[str, Condition]
     skills: tuple[str, ...]
     language: FeatureLanguage
-    world: str = "foraging"  # the world kind whose skills and language these are
+    world: str  # the world kind whose skills and language these are
     seed: int | None = None
     config: dict[str, Any] = field(default_factory=dict)
     sources: list[dict[str, Any]] = field(default_factory=list)
@@ -208,7 +208,7 @@ class Conditions:
 
     @staticmethod
     def from_dict(d: Any, skills: Sequence[str], language: FeatureLanguage,
-                  source: str = "<data>", world: str = "foraging") -> Conditions:
+                  source: str = "<data>", *, world: str) -> Conditions:
         """Validate the plain data of a conditions file against a world's skills and language."""
         skills = tuple(skills)
         names = condition_names(skills)
@@ -338,7 +338,7 @@ def _fit(X: np.ndarray, y: np.ndarray, config: ConditionsConfig, rng: np.random.
 
 def learn_conditions(experiences: Sequence[Experience], config: ConditionsConfig,
                      rng: np.random.Generator, skills: Sequence[str], language: FeatureLanguage,
-                     world: str = "foraging", progress: Progress | None = None) -> Conditions:
+                     *, world: str, progress: Progress | None = None) -> Conditions:
     """Learn C_a^pre and C_a^ind for every skill from experiences alone (eq. 3-4)."""
     skills = tuple(skills)
     data = _prepare(experiences, config.held_out, rng, skills, language)
@@ -346,7 +346,7 @@ def learn_conditions(experiences: Sequence[Experience], config: ConditionsConfig
 
 
 def learn_conditions_from_features(features: SkillFeatures, config: ConditionsConfig,
-                                   rng: np.random.Generator, world: str = "foraging",
+                                   rng: np.random.Generator, *, world: str,
                                    progress: Progress | None = None) -> Conditions:
     """:func:`learn_conditions` on experiences featurized as they streamed in (same result)."""
     data = _prepare_features(features, config.held_out, rng)

@@ -40,6 +40,14 @@ expected_splits:                     # per task name: the split the task is buil
   forage-circle:                     # +1 / -0.2 by shape: any split on shape (measured: pick by reward or by value, or goto by value)
     feature: shape                   # the rule tests shape (e.g. shape(x) == circle); action and kind left open
 
+targets:                             # per task name: this project's goals, checked in summary.md (afford.summary.Targets; unlisted: no checks)
+  forage:                            # the paper's task: the goals of issues 9-14 (README, results)
+    first_crossing: 50               # acquired first reaches 95% of the reference within 50 experiences (median over every seed)
+    stays_above: 75                  # and stays above from <= 75 (median over every seed)
+    none_below_at_500: true          # no acquired seed below 95% at 500 experiences (--full runs 500)
+    discretized_below_at_300: 0.8    # every discretization below 80% of the reference's final return at 300 experiences
+    states_at_500: 8                 # acquired visits <= 8 states at 500 experiences (mean over seeds)
+
 representations:                     # compared state spaces (paper, section 4)
   - acquired                         # learned outcome conditions + task-specific splits
   - expert                           # the hand-designed 5-state space (forage's; only expert-style for other tasks)
