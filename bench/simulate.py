@@ -2,7 +2,7 @@
 
 Run: python bench/simulate.py [--experiences N] [--repeat K] [--no-memory] [--breakdown]
 
-Prints experiences/s under both drives (``actions.drive: per_step``, the shipped default, and
+Prints experiences/s under both drives (``actions.drive: per_step``, the earlier drive, and
 ``tick``; docs/foraging.md, "Motion") and their ratio, and, for the same number of physics steps in the same space (robot, its
 drive, objects, walls; episode 0's layout), the CPU time of two bare pymunk loops:
 

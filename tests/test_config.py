@@ -491,3 +491,21 @@ def test_yaml_text_is_safe_dump() -> None:
         loaded = yaml.safe_load(path.read_text(encoding="utf-8"))
         assert yaml_text(loaded, sort_keys=False, width=100) == \
             yaml.safe_dump(loaded, sort_keys=False, width=100), path
+
+
+def test_the_per_step_drive_is_an_ablation_of_the_paper_world() -> None:
+    """The earlier drive lives on only as an ablation an experiment measures (issue 23): its
+    world file is the paper's world key for key but the drive, and an experiment runs it."""
+    from afford.config import dump_config
+    from afford.experiment import load_experiment
+    from afford.worlds import load_world_config
+
+    paper = dump_config(load_world_config(CONFIGS / "world" / "foraging.yaml"))
+    ablation = dump_config(load_world_config(CONFIGS / "world" / "ablations" /
+                                             "foraging-per-step.yaml"))
+    assert paper["actions"].pop("drive") == "tick"
+    assert ablation["actions"].pop("drive") == "per_step"
+    assert {**ablation, "name": paper["name"]} == paper
+    exp = load_experiment(CONFIGS / "experiments" / "drive-per-step.yaml")
+    assert exp.world.resolve() == (CONFIGS / "world" / "ablations" /
+                                   "foraging-per-step.yaml").resolve()

@@ -11,5 +11,6 @@ experiments:                           # experiment configs, run in this order
   - explorer-choice.yaml               # forage-red / forage-circle: the default learner next to their earlier settings
   - minigrid-explorers.yaml            # Minigrid DoorKey: the default learner next to rmax + grouped and posterior + grouped
   - minigrid-fetch.yaml                # Minigrid Fetch: the default learner next to rmax + grouped
+  - drive-per-step.yaml               # forage in the foraging world driven the earlier way (actions.drive: per_step)
 
 seeds: 16                              # seeds per (task, representation) of every experiment: >= 16 to choose a default
