@@ -1,15 +1,14 @@
 """The few Chipmunk2D calls the foraging world makes every control tick, without pymunk's wrappers.
 
-pymunk's ``Space.step``, ``Body.velocity``, ``Space.segment_query_first`` and
-``Shape.point_query`` are thin Python wrappers around one Chipmunk2D C function each (pymunk
-7: ``cpSpaceStep``, ``cpBodySetVelocity``, ``cpSpaceSegmentQueryFirst``, ``cpShapePointQuery``),
-plus bookkeeping the foraging world never needs on its hot path (result objects built from the
-C structs, asserts, a post-step flush of additions made inside collision callbacks, which it has
-none of). At ~1 us of Python per call against ~0.5 us of C, the wrappers were a large part of a
-control tick (bench/simulate.py). These helpers call the same C functions with the same
-arguments through pymunk's own cffi binding (``pymunk._chipmunk``), so the physics and every
-reading are the same bits; whenever ``Space.step`` has more to do than ``cpSpaceStep`` (bodies
-added since the last step, work queued by callbacks) the step goes through it (:func:`step`).
+pymunk's ``Body.velocity``, ``Space.segment_query_first`` and ``Shape.point_query`` are thin
+Python wrappers around one Chipmunk2D C function each (pymunk 7: ``cpBodySetVelocity``,
+``cpSpaceSegmentQueryFirst``, ``cpShapePointQuery``), plus bookkeeping the foraging world never
+needs on its hot path (result objects built from the C structs, asserts). At ~1 us of Python per
+call against ~0.5 us of C, the wrappers were a large part of a control tick (bench/simulate.py).
+These helpers call the same C functions with the same arguments through pymunk's own cffi
+binding (``pymunk._chipmunk``), so every reading is the same bits. The physics step itself is
+pymunk's public ``Space.step`` (:func:`step`): calling ``cpSpaceStep`` directly saved nothing
+measurable (bench/chipmunk_step.py).
 
 pymunk is pinned below 8 in pyproject.toml (its cffi binding is not public API);
 tests/test_world.py compares every helper with the pymunk call it replaces.
@@ -22,7 +21,6 @@ from typing import Any
 import pymunk
 from pymunk._chipmunk import ffi, lib
 
-_STEP = lib.cpSpaceStep
 _SEGMENT_FIRST = lib.cpSpaceSegmentQueryFirst
 _POINT_QUERY = lib.cpShapePointQuery
 set_velocity = lib.cpBodySetVelocity
@@ -41,19 +39,13 @@ def body_ptr(body: pymunk.Body) -> Any:
 
 
 def step(space: pymunk.Space, dt: float, n: int) -> None:
-    """``n`` physics steps of ``dt``, as ``n`` calls of ``space.step(dt)`` would take them.
+    """``n`` physics steps of ``dt`` through pymunk's public ``Space.step``.
 
-    ``Space.step`` is ``cpSpaceStep`` plus work that is only ever due after a change of the
-    space: checking the masses of bodies added since the last step, and additions, removals
-    and callbacks queued during a step (collision callbacks; the foraging world has none).
-    While none is due, the steps call ``cpSpaceStep`` directly."""
-    if space._bodies_to_check or space._add_later or space._remove_later \
-            or space._post_step_callbacks:
-        space.step(dt)
-        n -= 1
-    s, f = space._space, _STEP
+    A shortcut that called ``cpSpaceStep`` directly (skipping ``Space.step``'s locking and its
+    queues of additions and removals) saved nothing measurable on the whole command
+    (bench/chipmunk_step.py), so the physics step is pymunk's own."""
     for _ in range(n):
-        f(s, dt)
+        space.step(dt)
 
 
 class Queries:
