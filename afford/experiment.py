@@ -111,7 +111,7 @@ class LabellingConfig(StrictModel):
     another size (same world, task, policy and seed as ``exploration``), in its own row
     ``acquired@<experiences>``. With the shipped drive goto.ind is learned from 2000 experiences
     as Table 1's ``visible(x)``, from 5000 as ``distance(x) > 9.30`` with an undetermined band
-    (the same partition); the drive before gave ``distance(x) <= 281.6`` from 2000 (README)."""
+    (the same partition); the drive before gave ``distance(x) <= 281.6`` from 2000 (CHANGELOG.md)."""
 
     experiences: int = Field(ge=1, le=MAX_LOG_EXPERIENCES,
                              description="experiences of this exploration log; [1, 1000000]")

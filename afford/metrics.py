@@ -1,5 +1,5 @@
 """Learning-speed metrics of a learning curve (paper section 4, Figure 4): defined once, used by
-the experiment summary (:mod:`afford.summary`), the benches and the README.
+the experiment summary (:mod:`afford.summary`), the benches and docs/results.md.
 
 A learning curve is the evaluation return of the greedy policy at evaluation points (experiences
 0, 10, 20, ...). Against a reference return (the expert's mean final return for ``forage``) and

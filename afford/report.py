@@ -261,7 +261,12 @@ RESULTS_BEGIN = "<!-- afford report: generated from here to the end marker; do n
 RESULTS_END = "<!-- afford report: end -->"
 
 
-def write_results_page(page: Path, summary_md: str, exp_name: str) -> Path:
+def _shown(p: Path) -> str:
+    """A path as a page may print it: as given when relative, else its name (no machine path)."""
+    return p.as_posix() if not p.is_absolute() else p.name
+
+
+def write_results_page(page: Path, summary_md: str, exp_dir: Path) -> Path:
     """Put ``summary_md`` (headings one level down) between the marker lines of ``page``.
 
     A new page holds only the generated part; an existing one keeps everything outside the
@@ -270,8 +275,9 @@ def write_results_page(page: Path, summary_md: str, exp_name: str) -> Path:
     parts = _results_parts(page)
     body = "\n".join("#" + line if line.startswith("#") else line
                      for line in summary_md.rstrip("\n").split("\n"))
-    block = (f"{RESULTS_BEGIN}\n\nFrom the experiment folder `{exp_name}` "
-             f"(`afford report {exp_name} --results {page.name}`).\n\n{body}\n\n{RESULTS_END}")
+    exp = _shown(Path(exp_dir))
+    block = (f"{RESULTS_BEGIN}\n\nFrom the experiment folder `{exp}` "
+             f"(`afford report {exp} --results {_shown(page)}`).\n\n{body}\n\n{RESULTS_END}")
     if parts is None:
         return write_text(page, block + "\n")
     return write_text(page, parts[0] + block + parts[1])
@@ -370,7 +376,7 @@ def run_report(exp_dir: Path, console: Console | None = None,
     write_csv(exp_dir / "summary.csv", SUMMARY_CSV_HEADER, summary_csv_rows(all_rows))
     write_csv(exp_dir / "reach.csv", REACH_CSV_HEADER, reach_csv_rows(all_rows, index.seeds))
     if results is not None:
-        write_results_page(results, md, exp_dir.resolve().name)
+        write_results_page(results, md, exp_dir)
     if console is not None:
         console.print(summary_table(all_rows))
         console.print(f"wrote {out}, {exp_dir / 'summary.csv'} and {n_figs} figures "

@@ -138,7 +138,7 @@ def _check_y(y: Any, n: int) -> np.ndarray:
 class RuleListClassifier:
     """An ordered rule list learned by the GA of afford.conditions.ga (paper 2.1).
 
-    Parameters are the :class:`~afford.conditions.ga.GAConfig` fields (same bounds; see
+    Parameters are the :class:`~afford.conditions.gaconfig.GAConfig` fields (same bounds; see
     configs/conditions.yaml for what each does). The defaults are GAConfig's, the search of
     issue 14 (configs/conditions.yaml sets the same; tests/test_ga.py keeps the three equal).
     Further parameters:
