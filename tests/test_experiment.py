@@ -55,6 +55,7 @@ def _tiny_config(tmp: Path, labellings: bool = False) -> Path:
         "tasks": ["tiny-task.yaml"],  # relative to the config file
         "reference": {"forage": "expert"},
         "expected_splits": {"forage": {"action": "goto", "feature": "size"}},
+        "targets": {"forage": {"first_crossing": 50}},  # summary.md checks it, per acquired row
         "representations": ["acquired", "expert"],
         "seeds": 2,
         "experiences": None,
