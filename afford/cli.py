@@ -33,6 +33,7 @@ import typer
 from typer.core import TyperGroup
 
 from afford import __version__
+from afford.constants import MAX_LOG_EXPERIENCES, MAX_SEED, MAX_SEEDS, MAX_TASK_EXPERIENCES
 from afford.errors import AffordError
 
 if TYPE_CHECKING:
@@ -87,11 +88,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 POLICIES = ("random", "expert")
 BACKENDS = ("local", "serial", "ray")  # as afford.backends.BACKENDS (tests check)
 
-#: Ranges of the numeric options (as the config models' bounds: afford.experiment).
-MAX_SEED = 2**63 - 1
-MAX_LOG_EXPERIENCES = 10_000_000  # simulate: ~528 bytes of log per experience (README, Memory)
-MAX_TASK_EXPERIENCES = 100_000  # train-policy
-MAX_SEEDS = 1000
+#: Ranges of the numeric options: the config models' bounds (afford.constants), and workers.
 MAX_WORKERS = 256
 
 #: Shipped configs used when an option is not given (names for afford.resources.config_path).
@@ -465,6 +462,9 @@ def experiment(
 def report(
     experiment_dir: Annotated[Path, typer.Argument(
         metavar="EXPERIMENT_DIR", help="folder of an `afford experiment` run")],
+    results: Annotated[Path | None, typer.Option(
+        "--results", metavar="FILE", help="also write the summary into this Markdown page "
+        "between its afford-report marker lines (e.g. docs/results.md)")] = None,
 ) -> None:
     """Rebuild the figures and summaries of an experiment folder from its job folders."""
     if not experiment_dir.is_dir():
@@ -472,7 +472,7 @@ def report(
     _warnings_to_console()
     from afford.report import run_report
 
-    run_report(experiment_dir, console=_console())
+    run_report(experiment_dir, console=_console(), results=results)
 
 
 @config_app.command("list")

@@ -55,6 +55,8 @@ from rich.table import Table
 
 from afford.backends import Backend, LocalProcessBackend, SerialBackend, make_backend
 from afford.config import StrictModel, dump_config, key_error, load_yaml, validate
+from afford.constants import MAX_EXPERIMENT_LOG_EXPERIENCES as MAX_LOG_EXPERIENCES
+from afford.constants import MAX_SEED, MAX_SEEDS, MAX_TASK_EXPERIENCES
 from afford.errors import AffordError, ConfigError
 from afford.io import write_yaml
 from afford.jobs import DONE, Job, JobResult, is_done, mark_done, portable_params
@@ -70,18 +72,13 @@ from afford.report import (
 )
 from afford.resources import config_dir, config_path
 from afford.runs import check_resumable_dir, folder_lock
-from afford.summary import ExpectedSplit
+from afford.summary import ExpectedSplit, Targets
 
 # ---------------------------------------------------------------------------------------------
 # Config
 # ---------------------------------------------------------------------------------------------
-#: Bounds of the experiment's sizes: exploration / sparse logs (shipped 2000, --full 5000),
-#: task experiences per run (shipped 300-1000; as a task's learning.experiences), seeds per
-#: (task, representation) (shipped 5, --full 10), and the jobs of one sweep (shipped 90).
-MAX_LOG_EXPERIENCES = 1_000_000
-MAX_TASK_EXPERIENCES = 100_000
-MAX_SEEDS = 1000
-MAX_SEED = 2**63 - 1
+#: Bounds of the experiment's sizes (the others, shared with the CLI: afford.constants): the
+#: jobs of one sweep (shipped 90).
 MAX_JOBS = 100_000
 #: Rows of the live table of finished jobs (the latest ones).
 TABLE_ROWS = 12
@@ -114,7 +111,7 @@ class LabellingConfig(StrictModel):
     another size (same world, task, policy and seed as ``exploration``), in its own row
     ``acquired@<experiences>``. With the shipped drive goto.ind is learned from 2000 experiences
     as Table 1's ``visible(x)``, from 5000 as ``distance(x) > 9.30`` with an undetermined band
-    (the same partition); the drive before gave ``distance(x) <= 281.6`` from 2000 (README)."""
+    (the same partition); the drive before gave ``distance(x) <= 281.6`` from 2000 (CHANGELOG.md)."""
 
     experiences: int = Field(ge=1, le=MAX_LOG_EXPERIENCES,
                              description="experiences of this exploration log; [1, 1000000]")
@@ -147,9 +144,13 @@ class ExperimentConfig(StrictModel):
     figure1: Figure1Config = Field(default_factory=Figure1Config)
     tasks: list[Path] = Field(default_factory=lambda: [config_path("tasks/forage")],
                               min_length=1, max_length=100)
-    reference: dict[str, str] = Field(default_factory=lambda: {"forage": "expert"})
+    reference: dict[str, str] = Field(
+        default_factory=dict, description="per task name: the representation whose mean final "
+                                          "return is the reference (unlisted: 'best')")
     expected_splits: dict[str, ExpectedSplit] = Field(
         default_factory=dict, description="per task name: the split it is built to need")
+    targets: dict[str, Targets] = Field(
+        default_factory=dict, description="per task name: the checks summary.md writes")
     representations: list[str] = Field(
         default_factory=lambda: ["acquired", "expert", "discretized:1", "discretized:10",
                                  "discretized:50", "discretized:100"], min_length=1,
@@ -261,7 +262,7 @@ def check_referenced(cfg: ExperimentConfig, source: str) -> None:
             if t not in names:
                 raise ConfigError(f"{source}: key '{key}': expected task names from {names}, "
                                   f"got {t!r}")
-    for key in ("reference", "expected_splits"):
+    for key in ("reference", "expected_splits", "targets"):
         for t in getattr(cfg, key):
             if t not in names:
                 raise ConfigError(f"{source}: key '{key}.{t}': expected one of the task names "

@@ -280,7 +280,7 @@ def success_rate(world, task, agent, episodes: int) -> tuple[float, float]:
     """Share of evaluation layouts the greedy policy solves, and its mean undiscounted return
     (the DoorKey task pays Minigrid's own reward, so this is Minigrid's mean episode reward)."""
     from afford.episode import run_episode
-    from afford.runs import episode_rng
+    from afford.seeds import episode_rng
 
     wins, ret = 0, 0.0
     for i in range(episodes):
@@ -295,8 +295,8 @@ def train_acquired(conditions: Path, seed: int, experiences: int, every: int,
                    episodes: int) -> list[dict]:
     """One acquired run; success rate at every ``every`` experiences (curve rows)."""
     import afford.train_policy as tp
+    from afford.evaluate import Evaluator
     from afford.logs import read_log
-    from afford.policy.evaluate import Evaluator
     from afford.tasks import load_task
     from afford.worlds import kind_of
 
@@ -338,7 +338,7 @@ def layout_seeds(eval_seed: int, episodes: int) -> list[int]:
     """The ``env.reset`` seeds of a task's first ``episodes`` fixed evaluation layouts: the seed
     afford's evaluator gives episode i (``world.reset(episode_rng(eval_seed, i))``, which draws
     ``env_seed`` from it). Baselines that step the bare env reset with these."""
-    from afford.runs import episode_rng
+    from afford.seeds import episode_rng
     from afford.worlds.minigrid.world import env_seed
 
     return [env_seed(episode_rng(eval_seed, i)) for i in range(episodes)]
@@ -354,7 +354,7 @@ def q_learning(seed: int, checkpoints: list[int], episodes: int, eval_seed: int,
     """Tabular Q-learning over primitive actions and the symbolic observation (module doc).
     ``make_env``: the env to learn on (default: the DoorKey world config's, Minigrid's reward);
     bench/ppo.py passes the Fetch task's (a ball pays)."""
-    from afford.runs import episode_rng
+    from afford.seeds import episode_rng
     from afford.worlds.minigrid.config import import_minigrid
     from afford.worlds.minigrid.world import env_seed
 

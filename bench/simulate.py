@@ -2,7 +2,7 @@
 
 Run: python bench/simulate.py [--experiences N] [--repeat K] [--no-memory] [--breakdown]
 
-Prints experiences/s under both drives (``actions.drive: per_step``, the shipped default, and
+Prints experiences/s under both drives (``actions.drive: per_step``, the earlier drive, and
 ``tick``; docs/foraging.md, "Motion") and their ratio, and, for the same number of physics steps in the same space (robot, its
 drive, objects, walls; episode 0's layout), the CPU time of two bare pymunk loops:
 
@@ -41,7 +41,7 @@ from typing import Any
 import pymunk
 
 from afford.episode import run_episode
-from afford.runs import POLICY_STREAM, episode_rng, stream_rng
+from afford.seeds import POLICY_STREAM, episode_rng, stream_rng
 from afford.simulate import RandomPolicy, run_simulate
 from afford.tasks import TaskConfig, load_task
 from afford.worlds import kind_of, load_world_config

@@ -31,7 +31,7 @@ def ppo() -> ModuleType:
 def _afford_layouts(task_name: str, ppo: ModuleType, n: int) -> list[bytes]:
     """The grids (and agent pose) afford's evaluator plays: episode i of the task's evaluation
     seed through the minigrid world's own reset."""
-    from afford.runs import episode_rng
+    from afford.seeds import episode_rng
     from afford.worlds import kind_of
 
     cfg, task = ppo.load(task_name)

@@ -19,7 +19,7 @@ from conftest import EXPLORE  # noqa: E402
 from typer.testing import CliRunner
 
 from afford.cli import app
-from afford.conditions.ga import GAConfig
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.learn import (
     Condition,
     Conditions,
@@ -88,7 +88,7 @@ def hand_conditions() -> Conditions:
     rls["drop.pre"] = _rule("holding", "==", 1.0)
     sc = Scores(0, None, 0.0, 0.0)
     return Conditions({n: Condition(n, rl, sc, sc) for n, rl in rls.items()}, KIND.skills,
-                      KIND.language)
+                      KIND.language, KIND.name)
 
 
 def snap(size: float | None = None, dist: float = 1000.0, color: str = "red",
@@ -302,7 +302,8 @@ def conditions_file(tmp_path_factory: pytest.TempPathFactory, foraging: WorldCon
     run_simulate(foraging, EXPLORE, d / "sim", experiences=400, seed=5, progress=False)
     exps = read_log(d / "sim").experiences
     cfg = ConditionsConfig(ga=GAConfig(population=30, generations=40, patience=10))
-    conds = learn_conditions(exps, cfg, np.random.default_rng(0), KIND.skills, KIND.language)
+    conds = learn_conditions(exps, cfg, np.random.default_rng(0), KIND.skills, KIND.language,
+                             world=KIND.name)
     return save_conditions(conds, d / "conditions.yaml")
 
 
@@ -630,7 +631,7 @@ def test_evaluation_cache_equals_fresh_evaluations(tmp_path: Path, foraging: Wor
     """The evaluator re-simulates an episode only when a greedy action it took changed or a
     split since touched a state it passed through; every cached evaluation must equal a fresh
     one (all episodes re-simulated), before and after splits."""
-    from afford.policy.evaluate import Evaluator
+    from afford.evaluate import Evaluator
 
     task = small_task.model_copy(deep=True)
     task.evaluation.every = 10

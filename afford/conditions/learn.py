@@ -32,10 +32,12 @@ from pydantic import Field
 
 from afford.conditions.bands import NoisyBoundaries, add_bands, prune_chance_tests
 from afford.conditions.features import FeatureLanguage
-from afford.conditions.ga import GAConfig, evolve
+from afford.conditions.ga import evolve
+from afford.conditions.gaconfig import GAConfig
 from afford.conditions.rules import UNDETERMINED, RuleFormatError, RuleList
 from afford.conditions.stream import OUTCOME_CLASSES, SkillFeatures
 from afford.config import dump_config
+from afford.constants import MAX_SEED
 from afford.errors import AffordError
 from afford.types import CONDITION_CHARS, Experience
 
@@ -74,7 +76,7 @@ class ConditionsConfig(NoisyBoundaries):
         description="purity threshold: a region whose majority outcome share is below tau is "
                     "labelled undetermined (0.5 disables undetermined); [0.5, 1]",
     )
-    seed: int = Field(0, ge=0, le=2**63 - 1,
+    seed: int = Field(0, ge=0, le=MAX_SEED,
                       description="seed of the held-out split and the GA; [0, 2^63 - 1]")
 
 
@@ -136,7 +138,7 @@ class Conditions:
     conditions: dict[str, Condition]
     skills: tuple[str, ...]
     language: FeatureLanguage
-    world: str = "foraging"  # the world kind whose skills and language these are
+    world: str  # the world kind whose skills and language these are
     seed: int | None = None
     config: dict[str, Any] = field(default_factory=dict)
     sources: list[dict[str, Any]] = field(default_factory=list)
@@ -206,7 +208,7 @@ class Conditions:
 
     @staticmethod
     def from_dict(d: Any, skills: Sequence[str], language: FeatureLanguage,
-                  source: str = "<data>", world: str = "foraging") -> Conditions:
+                  source: str = "<data>", *, world: str) -> Conditions:
         """Validate the plain data of a conditions file against a world's skills and language."""
         skills = tuple(skills)
         names = condition_names(skills)
@@ -336,7 +338,7 @@ def _fit(X: np.ndarray, y: np.ndarray, config: ConditionsConfig, rng: np.random.
 
 def learn_conditions(experiences: Sequence[Experience], config: ConditionsConfig,
                      rng: np.random.Generator, skills: Sequence[str], language: FeatureLanguage,
-                     world: str = "foraging", progress: Progress | None = None) -> Conditions:
+                     *, world: str, progress: Progress | None = None) -> Conditions:
     """Learn C_a^pre and C_a^ind for every skill from experiences alone (eq. 3-4)."""
     skills = tuple(skills)
     data = _prepare(experiences, config.held_out, rng, skills, language)
@@ -344,7 +346,7 @@ def learn_conditions(experiences: Sequence[Experience], config: ConditionsConfig
 
 
 def learn_conditions_from_features(features: SkillFeatures, config: ConditionsConfig,
-                                   rng: np.random.Generator, world: str = "foraging",
+                                   rng: np.random.Generator, *, world: str,
                                    progress: Progress | None = None) -> Conditions:
     """:func:`learn_conditions` on experiences featurized as they streamed in (same result)."""
     data = _prepare_features(features, config.held_out, rng)
