@@ -52,6 +52,10 @@ class _Group(TyperGroup):
     """The command group, with usage errors (an unknown option or command, a value that is not
     an integer, a missing argument) as one line ``error: ...`` and exit status 2."""
 
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        _metavars_only(self)
+
     def main(self, *args: Any, standalone_mode: bool = True, **kwargs: Any) -> Any:
         if not standalone_mode:
             return super().main(*args, standalone_mode=False, **kwargs)
@@ -73,6 +77,17 @@ class _Group(TyperGroup):
             _err_console().print("aborted", highlight=False)
             sys.exit(1)
         sys.exit(rv if isinstance(rv, int) else 0)
+
+
+def _metavars_only(group: Any) -> None:
+    """An argument's help shows its metavar alone (``LOGS...``), as an option's does: typer
+    (>= 0.2x) appends the Python type (``LOGS <list[Path]>``), and has no setting against it."""
+    for cmd in group.commands.values():
+        if hasattr(cmd, "commands"):
+            _metavars_only(cmd)
+        for param in cmd.params:
+            if param.param_type_name == "argument" and param.metavar is not None:
+                param.display_type_rich = lambda ctx: None
 
 
 # Plain (click-style) help and usage errors: Rich's help formatter alone costs ~0.1 s of imports.
@@ -224,7 +239,7 @@ def _run_dir(out: str | None, force: bool, prefix: str) -> Path:
 # ---------------------------------------------------------------------------------------------
 WorldOpt = Annotated[Path | None, typer.Option(
     "--world", metavar="PATH", help=f"world config (default: shipped {DEFAULT_WORLD})")]
-SeedOpt = Annotated[int, typer.Option("--seed", metavar="S", help="seed (>= 0)")]
+SeedOpt = Annotated[int, typer.Option("--seed", metavar="SEED", help="seed (>= 0)")]
 RunOutOpt = Annotated[str | None, typer.Option(
     "--out", metavar="DIR", help="run folder (default: a new folder in runs/); it appears when "
                                  "the run has finished")]
@@ -257,7 +272,8 @@ def simulate(
     experiences: Annotated[int, typer.Option(
         metavar="N", help=f"number of experiences to log, 1..{MAX_LOG_EXPERIENCES}")] = 1000,
     seed: SeedOpt = 0,
-    policy: Annotated[str, typer.Option(metavar="|".join(POLICIES), help="exploration policy")] = "random",
+    policy: Annotated[str, typer.Option(
+        metavar="POLICY", help=f"exploration policy: {' or '.join(POLICIES)}")] = "random",
     out: RunOutOpt = None,
     force: ForceOpt = False,
     foxglove: Annotated[bool, typer.Option(
@@ -293,7 +309,7 @@ def learn_conditions(
     out: Annotated[str | None, typer.Option(
         metavar="FILE", help="output conditions.yaml (default: next to the first log)")] = None,
     seed: Annotated[int | None, typer.Option(
-        metavar="S", help="GA seed, >= 0 (default: from --ga)")] = None,
+        metavar="SEED", help="GA seed, >= 0 (default: from --ga)")] = None,
     convergence: Annotated[bool, typer.Option(
         "--convergence", help="also write convergence.csv/png (Figure 1)")] = False,
     salvage: Annotated[bool, typer.Option(
@@ -371,7 +387,7 @@ def train_policy(
 @app.command()
 @user_errors
 def replay(
-    run: Annotated[Path, typer.Argument(help="run folder or experience log")],
+    run: Annotated[Path, typer.Argument(metavar="RUN", help="run folder or experience log")],
     out: Annotated[str | None, typer.Option(
         metavar="FILE", help="output .rrd (default: RUN/replay.rrd)")] = None,
     spawn: Annotated[bool, typer.Option("--spawn", help="also start a Rerun viewer")] = False,
@@ -405,7 +421,7 @@ def experiment(
     workers: Annotated[int | None, typer.Option(
         metavar="N", help=f"worker processes, 1..{MAX_WORKERS} (default: all cores)")] = None,
     seeds: Annotated[int | None, typer.Option(
-        metavar="K", help=f"seeds per representation, 1..{MAX_SEEDS} "
+        metavar="N", help=f"seeds per representation, 1..{MAX_SEEDS} "
                           f"(default: from the config)")] = None,
     out: Annotated[str | None, typer.Option(
         metavar="DIR", help="experiment folder (default: a new folder in runs/); an existing "
@@ -413,8 +429,8 @@ def experiment(
     full: Annotated[bool, typer.Option(
         "--full", help="use the config's 'full' sizes (longer runs)")] = False,
     backend: Annotated[str, typer.Option(
-        metavar="|".join(BACKENDS), help="where the jobs run (serial: in this process; ray: a "
-                                          "Ray cluster, needs afford[ray])")] = "local",
+        metavar="BACKEND", help="where the jobs run: local (worker processes), serial (in "
+                                "this process) or ray (a Ray cluster, needs afford[ray])")] = "local",
     address: Annotated[str | None, typer.Option(
         metavar="ADDR", help="--backend ray: the cluster to join (auto, HOST:PORT or "
                              "ray://HOST:PORT; default: a local Ray instance)")] = None,
@@ -507,7 +523,7 @@ GoalOpt = Annotated[str | None, typer.Option(
                                       "(& | ! and parentheses; default: reward, the log's "
                                       "rewarding event)")]
 DeterminizationOpt = Annotated[str, typer.Option(
-    "--determinization", metavar="most-likely-change|all-outcomes",
+    "--determinization", metavar="MODE",
     help="most-likely-change: one operator per skill, its most frequent change per state; "
          "all-outcomes: an operator per change seen (docs/planning.md)")]
 
@@ -568,7 +584,7 @@ def explain(
     run: PlanRunArg,
     json_: Annotated[bool, typer.Option("--json", help="JSON for tools instead of text")] = False,
     examples: Annotated[int, typer.Option(
-        metavar="K", help="log positions shown per rule, side and kind, 0..1000")] = 3,
+        metavar="N", help="log positions shown per rule, side and kind, 0..1000")] = 3,
     state: Annotated[str | None, typer.Option(
         metavar="LABEL", help="also explain one internal state, e.g. 11110011 or "
                               "11110011:1: which conditions hold there and which rule fired")] = None,

@@ -111,6 +111,46 @@ def test_one_name_per_concept(command: str, has: list[str], lacks: list[str]) ->
         assert opt not in r.output, opt
 
 
+def _commands() -> list[tuple[list[str], object]]:
+    """Every command of the app (nested groups included), with its words after `afford`."""
+    import typer.main
+
+    out: list[tuple[list[str], object]] = []
+
+    def walk(words: list[str], cmd: object) -> None:
+        out.append((words, cmd))
+        for name, sub in sorted(getattr(cmd, "commands", {}).items()):
+            walk([*words, name], sub)
+
+    walk([], typer.main.get_command(app))
+    return out
+
+
+#: A metavar: an upper-case word (FILE, DIR, N, SEED, ...), as users of click and argparse know.
+METAVAR = r"[A-Z][A-Z0-9_]*"
+
+
+@pytest.mark.parametrize("words", [w for w, _ in _commands()], ids=lambda w: " ".join(w) or "afford")
+def test_help_shows_upper_case_metavars_and_no_python_types(words: list[str]) -> None:
+    """`--help` of every command: each value's metavar an upper-case word, in the usage line
+    and the option list; no Python type (`<list[Path]>`, `<str>`, `<path>`) anywhere."""
+    import re
+
+    r = runner.invoke(app, [*words, "--help"], terminal_width=200)
+    assert r.exit_code == 0, r.output
+    assert not re.search(r"<[^>\s]+>", r.output), r.output
+    usage = r.output.splitlines()[0]
+    for piece in re.findall(r"[\[{]([^\]}]+)[\]}]", usage):  # {ARG} / [ARG] of the usage line
+        assert re.fullmatch(METAVAR, piece), (usage, piece)
+    cmd = dict((tuple(w), c) for w, c in _commands())[tuple(words)]
+    for param in cmd.params:  # type: ignore[attr-defined]
+        if getattr(param, "is_flag", False) or param.name == "help":
+            continue
+        assert param.metavar is not None and re.fullmatch(METAVAR, param.metavar), \
+            (words, param.name, param.metavar)
+        assert param.metavar in r.output, (words, param.metavar)
+
+
 # ---------------------------------------------------------------------------------------------
 # afford config
 # ---------------------------------------------------------------------------------------------
