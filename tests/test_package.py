@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -12,6 +13,7 @@ import tomllib
 import venv
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -180,6 +182,63 @@ def test_license_file_and_classifiers() -> None:
     assert not [c for c in classifiers if c.startswith("License ::")]  # PEP 639: the expression
 
 
+def _setup_py() -> Any:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("afford_setup_py", ROOT / "setup.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)  # not __main__: defines long_description, runs no setup()
+    return mod
+
+
+#: A Markdown image and its target.
+IMAGE = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def test_readme_images_exist_and_the_long_description_has_no_relative_image() -> None:
+    """The README's relative images resolve in the checkout; the long description a package
+    index shows has none (no public URL: their file names instead, or absolute links once
+    setup.py's IMAGE_BASE_URL is set)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    relative = [t for t in IMAGE.findall(readme) if "://" not in t]
+    for target in relative:
+        assert (ROOT / target).is_file(), f"README.md: image {target} not found"
+    setup_py = _setup_py()
+    text = setup_py.long_description(readme)
+    assert [t for t in IMAGE.findall(text) if "://" not in t] == []
+    for target in relative:
+        want = f"{setup_py.IMAGE_BASE_URL}{target}" if setup_py.IMAGE_BASE_URL else f"file {target} "
+        assert want in text, target
+    based = setup_py.long_description(readme, "https://host.example/afford/raw/main/")
+    assert [t for t in IMAGE.findall(based) if not t.startswith("https://host.example/")] == []
+    assert len(IMAGE.findall(based)) == len(IMAGE.findall(readme))
+    # everything but the images is the README itself
+    assert IMAGE.sub("", based) == IMAGE.sub("", readme)
+
+
+@pytest.mark.slow
+def test_built_metadata_has_authors_and_the_index_safe_long_description(tmp_path: Path) -> None:
+    """The metadata pip builds (in its isolated build environment, setuptools >= 77): authors,
+    the license, and setup.py's long description, not README.md verbatim."""
+    for name in ("pyproject.toml", "setup.py", "README.md", "LICENSE"):
+        shutil.copy(ROOT / name, tmp_path / name)
+    for name in ("afford", "configs"):
+        shutil.copytree(ROOT / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__"))
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--dry-run", "--no-deps",
+                        "--ignore-installed", "--report", "-", str(tmp_path)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    (item,) = json.loads(r.stdout)["install"]
+    meta = item["metadata"]
+    assert meta["author"] == "the afford authors"
+    assert meta["license_expression"] == "MIT"
+    assert meta["description_content_type"] == "text/markdown"
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert meta["description"].strip() == _setup_py().long_description(readme).strip()
+    assert [t for t in IMAGE.findall(meta["description"]) if "://" not in t] == []
+
+
 def test_console_script() -> None:
     assert _pyproject()["project"]["scripts"] == {"afford": "afford.cli:run"}
     from afford.cli import app, run
@@ -194,7 +253,7 @@ def test_console_script() -> None:
 def test_wheel_ships_the_configs(tmp_path: Path) -> None:
     src = tmp_path / "src"  # a copy: an in-tree build would leave build/ in the checkout
     src.mkdir()
-    for name in ("pyproject.toml", "README.md", "LICENSE"):
+    for name in ("pyproject.toml", "setup.py", "README.md", "LICENSE"):
         shutil.copy(ROOT / name, src / name)
     for name in ("afford", "configs"):
         shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__"))
