@@ -63,6 +63,107 @@ def test_schemas_are_json_schema(small_log: Path) -> None:
                for ch in summary.channels.values())
 
 
+def _nodes(schema: Any) -> list[dict]:
+    """Every sub-schema (dict) of a JSON schema, depth first."""
+    out, stack = [], [schema]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, dict):
+            out.append(x)
+            stack.extend(x.values())
+        elif isinstance(x, list):
+            stack.extend(x)
+    return out
+
+
+def test_schemas_are_the_record_models_with_the_readers_bounds(small_log: Path) -> None:
+    """The channels' JSON schemas are generated from the pydantic record models, and they state
+    the bounds the reader enforces: numbers within +-1e15 (degree [0, 1]), counts in
+    [0, 2**63), no other keys; the log holds them (with the world's snapshot and skills)."""
+    from mcap.reader import make_reader
+
+    from afford.logs.models import EpisodeRecord, ExperienceRecord, TrajectoryRecord, json_schema
+    from afford.logs.records import TOPIC_EPISODE, TOPIC_TRAJECTORY, schemas_for
+    from afford.logs.strictjson import MAX_INT, MAX_MAGNITUDE
+    from afford.worlds.foraging import KIND
+
+    models = {TOPIC_EXPERIENCE: ExperienceRecord, TOPIC_TRAJECTORY: TrajectoryRecord,
+              TOPIC_EPISODE: EpisodeRecord}
+    for topic, model in models.items():
+        schema = SCHEMAS[topic][1]
+        assert schema == json_schema(model)
+        assert schema["additionalProperties"] is False
+        nums = [n for n in _nodes(schema) if n.get("type") == "number"]
+        ints = [n for n in _nodes(schema) if n.get("type") == "integer"]
+        assert nums or topic == TOPIC_EPISODE and ints
+        for n in nums:
+            assert (n["minimum"], n["maximum"]) in ((-MAX_MAGNITUDE, MAX_MAGNITUDE), (0, 1)), n
+        for n in ints:
+            assert (n["minimum"], n["exclusiveMaximum"]) == (0, MAX_INT), n
+    degree = SCHEMAS[TOPIC_EXPERIENCE][1]["properties"]["degree"]
+    assert (degree["minimum"], degree["maximum"]) == (0, 1)
+    with open(small_log / "experiences.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    written = {ch.topic: json.loads(summary.schemas[ch.schema_id].data)
+               for ch in summary.channels.values() if ch.topic in SCHEMAS}
+    assert written == {t: s for t, (_, s) in schemas_for(KIND.snapshot_schema, KIND.skills).items()}
+
+
+#: Values tried for every key of a record: in and out of the reader's bounds, of other types.
+_VALUES = [0, 1, -1, 0.5, 1.0000001, 3.0, 10**15, 10**15 + 1, 1e15, -1e15, 1.0000001e15,
+           -1.0000001e15, 2**63 - 1, 2**63, float("nan"), float("inf"), True, False, None, "x",
+           "success", "start", {}, {"a": 1}, []]
+_BASE = {
+    TOPIC_EXPERIENCE: {"episode": 0, "step": 1, "action": "find", "outcome": "success",
+                       "degree": 1.0, "reward": 0.0, "src": {}, "dest": {}, "t_start": 0.0,
+                       "t_end": 1.0, "terminated": False, "truncated": False,
+                       "src_state": "a", "dest_state": None},
+    "/afford/trajectory": {"episode": 0, "step": 1, "action": "find", "t": [0.0], "x": [1.0],
+                           "y": [2.0], "theta": [0.5], "events": [{"kind": "picked",
+                                                                   "object": {"id": 1}}]},
+    "/afford/episode": {"episode": 0, "event": "end", "t": 1.0, "seed": 3, "layout": {},
+                        "return": 1.0, "discounted_return": 0.5, "length": 2,
+                        "evaluation": False},
+}
+
+
+def _variants(base: dict) -> list[dict]:
+    """The record, then each key missing, set to each value (a list key: a one-element list of
+    it; lengths stay equal, the one rule a JSON schema does not state), and an extra key."""
+    out = [base, {**base, "extra": 1}]
+    for k, v0 in base.items():
+        out.append({kk: vv for kk, vv in base.items() if kk != k})
+        out.extend({**base, k: [v] if isinstance(v0, list) else v} for v in _VALUES)
+    return out
+
+
+@pytest.mark.parametrize("topic", list(_BASE))
+def test_the_record_models_accept_what_the_reader_accepts(topic: str) -> None:
+    """The schema's model and the reader's checks give the same verdict on every variant."""
+    from pydantic import ValidationError
+
+    from afford.logs.models import EpisodeRecord, ExperienceRecord, TrajectoryRecord
+    from afford.logs.records import check_episode, check_experience, check_trajectory
+    from afford.logs.strictjson import RecordError
+
+    model, check = {TOPIC_EXPERIENCE: (ExperienceRecord, lambda d: check_experience(d, None)),
+                    "/afford/trajectory": (TrajectoryRecord, check_trajectory),
+                    "/afford/episode": (EpisodeRecord, check_episode)}[topic]
+    for d in _variants(_BASE[topic]):
+        try:
+            check(d)
+            reader = True
+        except RecordError:
+            reader = False
+        try:
+            model.model_validate(d)
+            schema = True
+        except ValidationError:
+            schema = False
+        assert reader == schema, (d, reader, schema)
+
+
 def test_same_seed_same_experiences(tmp_path: Path, foraging: WorldConfig) -> None:
     a, b = tmp_path / "a", tmp_path / "b"
     run_simulate(foraging, EXPLORE, a, experiences=60, seed=11, progress=False)

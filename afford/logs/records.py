@@ -1,4 +1,5 @@
-"""The log's channels and JSON schemas, and the typed checks every record passes.
+"""The log's channels and JSON schemas (from :mod:`afford.logs.models`), and the typed checks
+every record passes.
 
 The same checks run in the writer (before a record is written) and in the reader (before a
 record is used), so a log holds only what a reader accepts:
@@ -20,6 +21,7 @@ import json
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from afford.logs.models import EpisodeRecord, ExperienceRecord, TrajectoryRecord, json_schema
 from afford.logs.strictjson import (
     MAX_INT,
     MAX_MAGNITUDE,
@@ -44,51 +46,12 @@ NOUNS = {TOPIC_EXPERIENCE: "experience", TOPIC_TRAJECTORY: "trajectory",
 PLURALS = {TOPIC_EXPERIENCE: "experiences", TOPIC_TRAJECTORY: "trajectories",
            TOPIC_EPISODE: "episode events"}
 
-_NUM = {"type": "number"}
-#: Placeholder for a world's snapshot schema (``WorldKind.snapshot_schema``).
-_SNAPSHOT: JSONDict = {"type": "object"}
-_EVENT = {"type": "object", "required": ["kind", "object"],
-          "properties": {"kind": {"type": "string"}, "object": {"type": "object"}}}
+#: The channels' schema names and JSON schemas, generated from the record models
+#: (:mod:`afford.logs.models`: keys, types and the bounds the checks below enforce).
 SCHEMAS: dict[str, tuple[str, JSONDict]] = {
-    TOPIC_EXPERIENCE: (f"afford.Experience.v{SCHEMA_VERSION}", {
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "afford experience: one execution of one action",
-        "type": "object",
-        "required": ["episode", "step", "action", "outcome", "degree", "reward", "src", "dest",
-                     "t_start", "t_end", "terminated", "truncated"],
-        "properties": {
-            "episode": {"type": "integer"}, "step": {"type": "integer"},
-            "action": {"type": "string"},
-            "outcome": {"type": "string", "enum": ["success", "failure"]},
-            "degree": _NUM, "reward": _NUM, "src": _SNAPSHOT, "dest": _SNAPSHOT,
-            "t_start": _NUM, "t_end": _NUM, "terminated": {"type": "boolean"},
-            "truncated": {"type": "boolean"},
-            "src_state": {"type": ["string", "null"]}, "dest_state": {"type": ["string", "null"]},
-        },
-    }),
-    TOPIC_TRAJECTORY: (f"afford.Trajectory.v{SCHEMA_VERSION}", {
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "afford trajectory: robot pose during one action at the control rate",
-        "type": "object",
-        "required": ["episode", "step", "action", "t", "x", "y", "theta"],
-        "properties": {"episode": {"type": "integer"}, "step": {"type": "integer"},
-                       "action": {"type": "string"},
-                       "t": {"type": "array", "items": _NUM}, "x": {"type": "array", "items": _NUM},
-                       "y": {"type": "array", "items": _NUM},
-                       "theta": {"type": "array", "items": _NUM},
-                       "events": {"type": "array", "items": _EVENT}},
-    }),
-    TOPIC_EPISODE: (f"afford.Episode.v{SCHEMA_VERSION}", {
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "afford episode event: start (layout) or end (return, length)",
-        "type": "object",
-        "required": ["episode", "event", "t"],
-        "properties": {"episode": {"type": "integer"},
-                       "event": {"type": "string", "enum": ["start", "end"]}, "t": _NUM,
-                       "seed": {"type": "integer"}, "layout": {"type": "object"},
-                       "return": _NUM, "discounted_return": _NUM, "length": {"type": "integer"},
-                       "evaluation": {"type": "boolean"}},
-    }),
+    TOPIC_EXPERIENCE: (f"afford.Experience.v{SCHEMA_VERSION}", json_schema(ExperienceRecord)),
+    TOPIC_TRAJECTORY: (f"afford.Trajectory.v{SCHEMA_VERSION}", json_schema(TrajectoryRecord)),
+    TOPIC_EPISODE: (f"afford.Episode.v{SCHEMA_VERSION}", json_schema(EpisodeRecord)),
 }
 KNOWN_SCHEMAS = {name: topic for topic, (name, _) in SCHEMAS.items()}
 
