@@ -10,6 +10,7 @@ import pytest
 from afford.conditions.bands import (
     add_bands,
     band_of,
+    binomial_cdf,
     binomial_tail,
     isotonic,
     logistic_band,
@@ -57,6 +58,24 @@ def test_isotonic_pools_violators() -> None:
     fit = isotonic(np.array([0.0, 1.0, 0.0, 1.0, 1.0]), np.ones(5))
     assert fit.tolist() == [0.0, 0.5, 0.5, 1.0, 1.0]
     assert np.all(np.diff(isotonic(np.random.default_rng(0).random(50), np.ones(50))) >= 0)
+
+
+def test_the_numerics_are_scipys() -> None:
+    """The binomial tail / CDF and the monotone fit are scipy's (issue 22, item 10), bit for
+    bit: scipy.special's binomial distribution functions and scipy.optimize's
+    pool-adjacent-violators, not a copy of them."""
+    from scipy.optimize import isotonic_regression
+    from scipy.special import bdtr, bdtrc
+
+    for n in (1, 7, 60, 333, 2500):
+        for a in range(1, n + 1, max(1, n // 25)):
+            assert binomial_tail(a, n) == float(bdtrc(a - 1, n, 0.5))
+            assert binomial_cdf(a, n, 0.9) == float(bdtr(a, n, 0.9))
+    rng = np.random.default_rng(3)
+    for n in (1, 10, 1000, 5000):
+        c = (rng.random(n) < np.linspace(0, 1, n)).astype(np.float64)
+        w = rng.integers(1, 5, n).astype(np.float64)
+        assert np.array_equal(isotonic(c, w), isotonic_regression(c, weights=w).x)
 
 
 def test_prune_removes_a_chance_conjunct_and_keeps_the_real_tests() -> None:

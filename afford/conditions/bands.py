@@ -53,6 +53,7 @@ from typing import Literal
 
 import numpy as np
 from pydantic import Field
+from scipy.special import bdtr, bdtrc
 
 from afford.conditions.rules import UNDETERMINED, Rule, RuleList, Test
 from afford.config import StrictModel
@@ -87,28 +88,16 @@ class NoisyBoundaries(StrictModel):
                             "(isotonic) purity estimate, or the hull of both")
 
 
-def _binomial_sum(lo: int, hi: int, n: int, p: float) -> float:
-    """``P(lo <= K <= hi)`` for ``K ~ Binomial(n, p)`` (exact terms, summed in log space)."""
-    lo, hi = max(lo, 0), min(hi, n)
-    if lo > hi:
-        return 0.0
-    if p <= 0 or p >= 1:
-        k = 0 if p <= 0 else n
-        return 1.0 if lo <= k <= hi else 0.0
-    logs = [math.lgamma(n + 1) - math.lgamma(k + 1) - math.lgamma(n - k + 1)
-            + k * math.log(p) + (n - k) * math.log1p(-p) for k in range(lo, hi + 1)]
-    top = max(logs)
-    return min(1.0, math.exp(top) * sum(math.exp(v - top) for v in logs))
-
-
+# The binomial distribution functions of scipy.special (the ufuncs of scipy.stats.binom's
+# sf/cdf, without the ~3x import time of scipy.stats; as afford/stats.py).
 def binomial_tail(a: int, n: int, p: float = 0.5) -> float:
-    """``P(K >= a)`` for ``K ~ Binomial(n, p)``."""
-    return 1.0 if a <= 0 else _binomial_sum(a, n, n, p)
+    """``P(K >= a)`` for ``K ~ Binomial(n, p)`` (the survival function ``P(K > a - 1)``)."""
+    return 1.0 if a <= 0 else float(bdtrc(a - 1, n, p))
 
 
 def binomial_cdf(k: int, n: int, p: float) -> float:
     """``P(K <= k)`` for ``K ~ Binomial(n, p)``."""
-    return _binomial_sum(0, k, n, p)
+    return float(bdtr(k, n, p))
 
 
 def _rest(rl: RuleList, i: int, X: np.ndarray) -> np.ndarray:
@@ -197,21 +186,10 @@ def prune_chance_tests(rl: RuleList, X: np.ndarray, y: np.ndarray, alpha: float,
 
 
 def isotonic(c: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Weighted non-decreasing least-squares fit of ``c`` (pool-adjacent-violators)."""
-    vals: list[float] = []
-    wts: list[float] = []
-    lens: list[int] = []
-    for ci, wi in zip(c.tolist(), w.tolist(), strict=True):
-        vals.append(ci)
-        wts.append(wi)
-        lens.append(1)
-        while len(vals) > 1 and vals[-2] > vals[-1]:
-            v2, w2, n2 = vals.pop(), wts.pop(), lens.pop()
-            wsum = wts[-1] + w2
-            vals[-1] = (vals[-1] * wts[-1] + v2 * w2) / wsum
-            wts[-1] = wsum
-            lens[-1] += n2
-    return np.repeat(np.array(vals), lens)
+    """Weighted non-decreasing least-squares fit of ``c`` (pool-adjacent-violators, scipy's)."""
+    from scipy.optimize import isotonic_regression  # imported by the band fit only
+
+    return isotonic_regression(c, weights=w, increasing=True).x
 
 
 Band = tuple[float, float, float]  # (lo, hi, centre) in the oriented readings u
