@@ -5,7 +5,7 @@ the binomial CDF (the purity test of undetermined readings) and the monotone (is
 the undetermined bands, for the sizes learn-conditions meets (a few to thousands of discordant
 samples; hundreds to 100k readings along a feature), and one end-to-end pruning + band pass on
 pick-like noisy data (5k samples). With ``--module FILE`` the functions come from that copy of
-bands.py (e.g. ``git show main:afford/conditions/bands.py > /tmp/bands_main.py``), to compare
+bands.py (e.g. ``git show main:afford/conditions/bands.py > bands_main.py``), to compare
 two versions on one machine.
 
 Usage::
