@@ -143,9 +143,9 @@ class ForagingEnv(SkillEnv):
     def __init__(self, world: Any = None,
                  task: TaskConfig | str | os.PathLike[str] | None = None) -> None:
         if world is None:
-            from afford.worlds.foraging import WorldConfig
+            from afford.worlds.foraging import ForagingConfig
 
-            world = WorldConfig()
+            world = ForagingConfig()
         super().__init__(world, task)
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from afford.tasks import TaskConfig, load_task
-from afford.worlds.foraging.config import WorldConfig, load_world
+from afford.worlds.foraging.config import ForagingConfig, load_world
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
@@ -18,17 +18,17 @@ EXPLORE: TaskConfig = load_task(CONFIGS / "tasks" / "explore.yaml")
 
 
 @pytest.fixture(scope="session")
-def foraging() -> WorldConfig:
+def foraging() -> ForagingConfig:
     return load_world(CONFIGS / "world" / "foraging.yaml")
 
 
 @pytest.fixture(scope="session")
-def sparse() -> WorldConfig:
+def sparse() -> ForagingConfig:
     return load_world(CONFIGS / "world" / "sparse.yaml")
 
 
 @pytest.fixture(scope="session")
-def small_log(tmp_path_factory: pytest.TempPathFactory, foraging: WorldConfig) -> Path:
+def small_log(tmp_path_factory: pytest.TempPathFactory, foraging: ForagingConfig) -> Path:
     """A small random-policy foraging log shared by tests."""
     from afford.simulate import run_simulate
 

@@ -27,7 +27,7 @@ from afford.config import MAX_BYTES, MAX_DEPTH, load_config, load_yaml, validate
 from afford.errors import ConfigError
 from afford.experiment import ExperimentConfig, load_experiment
 from afford.tasks import TaskConfig, load_task
-from afford.worlds.foraging.config import MAX_CROWDING, WorldConfig, load_world
+from afford.worlds.foraging.config import MAX_CROWDING, ForagingConfig, load_world
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
@@ -60,7 +60,7 @@ def test_shipped_worlds_load() -> None:
 def test_shipped_world_mirrors_model_defaults() -> None:
     # every key of the model appears in the commented YAML file
     data = yaml.safe_load((CONFIGS / "world" / "foraging.yaml").read_text())
-    model = WorldConfig().model_dump()
+    model = ForagingConfig().model_dump()
     for section, keys in model.items():
         if isinstance(keys, dict):
             assert set(data[section]) == set(keys), section
@@ -93,7 +93,7 @@ def test_every_key_commented() -> None:
 
 def test_shipped_configs_and_defaults_are_valid() -> None:
     """The bounds keep every shipped config and every code default valid."""
-    WorldConfig(), TaskConfig(), ConditionsConfig(), GAConfig(), ExperimentConfig()
+    ForagingConfig(), TaskConfig(), ConditionsConfig(), GAConfig(), ExperimentConfig()
     for p in sorted((CONFIGS / "tasks").rglob("*.yaml")):  # ablations/ included
         load_task(p)
     load_config(ConditionsConfig, CONFIGS / "conditions.yaml")
@@ -223,7 +223,7 @@ def _numeric_fields(model: type[BaseModel], prefix: str = "") -> list[tuple[str,
     return out
 
 
-MODELS = (WorldConfig, TaskConfig, ConditionsConfig, ExperimentConfig)
+MODELS = (ForagingConfig, TaskConfig, ConditionsConfig, ExperimentConfig)
 NUMERIC = [(m.__name__, key, f) for m in MODELS for key, f in _numeric_fields(m)]
 
 
@@ -262,7 +262,7 @@ def _set(data: Any, key: str, value: Any) -> None:
     data[int(last) if isinstance(data, list) else last] = value
 
 
-SHIPPED = {"world/foraging.yaml": WorldConfig, "world/sparse.yaml": WorldConfig,
+SHIPPED = {"world/foraging.yaml": ForagingConfig, "world/sparse.yaml": ForagingConfig,
            "tasks/forage.yaml": TaskConfig, "tasks/explore.yaml": TaskConfig,
            "tasks/forage-red.yaml": TaskConfig, "conditions.yaml": ConditionsConfig,
            "experiments/paper.yaml": ExperimentConfig}
@@ -397,19 +397,19 @@ def test_experiment_bounds(tmp_path: Path) -> None:
 # ---------------------------------------------------------------------------------------------
 # Object placement: measured with the arena's real placement code
 # ---------------------------------------------------------------------------------------------
-def _world(**sections: dict[str, Any]) -> WorldConfig:
-    d = WorldConfig().model_dump()
+def _world(**sections: dict[str, Any]) -> ForagingConfig:
+    d = ForagingConfig().model_dump()
     for sec, values in sections.items():
         d[sec].update(values)
-    return WorldConfig.model_validate(d)
+    return ForagingConfig.model_validate(d)
 
 
-def _dropped(cfg: WorldConfig, layouts: int) -> int:
+def _dropped(cfg: ForagingConfig, layouts: int) -> int:
     """Layouts (episode seeds 0..layouts-1 of run seed 0) in which the arena skipped an object."""
     from afford.runs import episode_rng
-    from afford.worlds.foraging.arena import World
+    from afford.worlds.foraging.arena import Arena
 
-    world = World(cfg)
+    world = Arena(cfg)
     n = 0
     for k in range(layouts):
         world.reset(episode_rng(0, k))
@@ -446,13 +446,13 @@ def test_accepted_worlds_place_every_object(sections: dict[str, Any]) -> None:
 ], ids=["crowded", "many-small", "large-objects", "small-arena", "issue-600mm"])
 def test_rejected_worlds_would_drop_objects(sections: dict[str, Any], layouts: int) -> None:
     """Each world the check rejects really loses objects in the arena's random placement."""
-    d = WorldConfig().model_dump()
+    d = ForagingConfig().model_dump()
     for sec, values in sections.items():
         d[sec].update(values)
     with pytest.raises(ValueError, match=r"objects\.(count|size_max)"):
-        WorldConfig.model_validate(d)
-    defaults = WorldConfig()
-    unchecked = WorldConfig.model_construct(**{  # the same world, without the checks
+        ForagingConfig.model_validate(d)
+    defaults = ForagingConfig()
+    unchecked = ForagingConfig.model_construct(**{  # the same world, without the checks
         k: (type(getattr(defaults, k)).model_construct(**v) if isinstance(v, dict) else v)
         for k, v in d.items()})
     assert _dropped(unchecked, layouts) > 0
@@ -471,7 +471,7 @@ def test_crowding_is_deterministic_and_monotone() -> None:
     assert a == _world(objects={"count": 5}).crowding()
     assert _world(objects={"count": 8}).crowding() > a
     assert _world(objects={"count": 5}, arena={"width": 5000.0}).crowding() < a
-    assert re.match(r"^0\.\d+$", f"{WorldConfig().crowding():.3f}")
+    assert re.match(r"^0\.\d+$", f"{ForagingConfig().crowding():.3f}")
 
 
 def test_yaml_text_is_safe_dump() -> None:

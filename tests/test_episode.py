@@ -21,7 +21,7 @@ from afford.simulate import run_simulate
 from afford.tasks import TaskConfig, load_task
 from afford.train_policy import run_train_policy
 from afford.worlds import kind_of
-from afford.worlds.foraging import KIND, WorldConfig
+from afford.worlds.foraging import KIND, ForagingConfig
 from afford.worlds.foraging.representations import ExpertRepresentation
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -42,13 +42,13 @@ def steps(monkeypatch: pytest.MonkeyPatch) -> Counter[int]:
     return calls
 
 
-def test_simulate_runs_on_the_engine(steps: Counter[int], foraging: WorldConfig,
+def test_simulate_runs_on_the_engine(steps: Counter[int], foraging: ForagingConfig,
                                      tmp_path: Path) -> None:
     s = run_simulate(foraging, EXPLORE, tmp_path / "sim", experiences=45, seed=2, progress=False)
     assert s.experiences == 45 and sum(steps.values()) == 45 and len(steps) == 1
 
 
-def test_train_policy_runs_on_the_engine(steps: Counter[int], foraging: WorldConfig,
+def test_train_policy_runs_on_the_engine(steps: Counter[int], foraging: ForagingConfig,
                                          tmp_path: Path) -> None:
     task = FORAGE.model_copy(deep=True)
     task.evaluation.episodes = 3
@@ -61,7 +61,7 @@ def test_train_policy_runs_on_the_engine(steps: Counter[int], foraging: WorldCon
     assert len(counts) == 2 and 30 in counts
 
 
-def test_evaluation_runs_on_the_engine(steps: Counter[int], foraging: WorldConfig) -> None:
+def test_evaluation_runs_on_the_engine(steps: Counter[int], foraging: ForagingConfig) -> None:
     task = FORAGE.model_copy(deep=True)
     task.evaluation.episodes = 4
     agent = Agent(ExpertRepresentation(foraging), task, np.random.default_rng(0), KIND.skills)
@@ -89,7 +89,7 @@ class _Fixed:
         return self.skill
 
 
-def test_truncation_budget_and_sinks(foraging: WorldConfig) -> None:
+def test_truncation_budget_and_sinks(foraging: ForagingConfig) -> None:
     world = KIND.make(foraging)
     task = TaskConfig(max_actions=4, terminate_when=None)
     seen: list[str] = []
@@ -115,7 +115,7 @@ def test_truncation_budget_and_sinks(foraging: WorldConfig) -> None:
     assert short.length == 2
 
 
-def test_termination_and_reward_are_the_tasks(foraging: WorldConfig) -> None:
+def test_termination_and_reward_are_the_tasks(foraging: ForagingConfig) -> None:
     """A pick of a small object in reach: reward 1 and terminated under forage, reward and no
     termination under explore; the discounted return is sum gamma^t r_t."""
     world = kind_of(foraging).make(foraging)

@@ -17,13 +17,13 @@ from afford.policy.planning import value_iteration
 from afford.policy.states import build_representation
 from afford.tasks import TaskConfig, load_task
 from afford.worlds.foraging import KIND
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 FORAGE = ROOT / "configs" / "tasks" / "forage.yaml"
 
 
-def _agent(foraging: WorldConfig, explorer: str, seed: int = 0, **learning: object) -> Agent:
+def _agent(foraging: ForagingConfig, explorer: str, seed: int = 0, **learning: object) -> Agent:
     task = load_task(FORAGE).model_copy(deep=True)
     task.learning.explorer = explorer  # type: ignore[assignment]
     task.learning.epsilon = 0.0
@@ -132,7 +132,7 @@ def test_table_cache_is_tables_of_the_model() -> None:
             np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
 
 
-def test_rmax_is_todays_rule(foraging: WorldConfig) -> None:
+def test_rmax_is_todays_rule(foraging: ForagingConfig) -> None:
     """The rmax explorer chooses as the agent did before explorers were options: optimistic Q
     plus the count bonus; an untried pair (worth R_max / (1 - gamma)) wins."""
     agent = _agent(foraging, "rmax")
@@ -145,7 +145,7 @@ def test_rmax_is_todays_rule(foraging: WorldConfig) -> None:
     assert agent.act("never-seen") == "find"  # skills[0]
 
 
-def test_posterior_samples_both_sides_of_a_near_tie(foraging: WorldConfig) -> None:
+def test_posterior_samples_both_sides_of_a_near_tie(foraging: ForagingConfig) -> None:
     """With find tried 12 times and goto 107, the posterior keeps choosing find a fair share of
     the time (its estimate is uncertain), and the worse pick / drop less often (they return to s
     with reward 0, worth gamma * V(s) ~ 0.72, and their never-observed outcomes carry prior
@@ -161,7 +161,7 @@ def test_posterior_samples_both_sides_of_a_near_tie(foraging: WorldConfig) -> No
     assert counts["find"] >= 0.15 * 300 and counts["goto"] >= 0.15 * 300, counts
 
 
-def test_posterior_draws_once_per_episode(foraging: WorldConfig) -> None:
+def test_posterior_draws_once_per_episode(foraging: ForagingConfig) -> None:
     agent = _agent(foraging, "posterior", posterior=type(load_task(FORAGE).learning.posterior)(
         resample="episode"))
     _near_tie(agent, 12, 107)
@@ -174,7 +174,7 @@ def test_posterior_draws_once_per_episode(foraging: WorldConfig) -> None:
     assert agent.explorer._key != key  # type: ignore[attr-defined]
 
 
-def test_posterior_untried_pairs_are_prior_draws(foraging: WorldConfig) -> None:
+def test_posterior_untried_pairs_are_prior_draws(foraging: ForagingConfig) -> None:
     """An untried pair is worth a draw from the prior, not R_max / (1 - gamma): its sampled Q
     stays within the reward range over one step plus the discounted values of known states."""
     agent = _agent(foraging, "posterior")
@@ -185,7 +185,7 @@ def test_posterior_untried_pairs_are_prior_draws(foraging: WorldConfig) -> None:
     assert np.all(q < agent.q_opt_value)
 
 
-def test_mbie_propagates_the_bonus(foraging: WorldConfig) -> None:
+def test_mbie_propagates_the_bonus(foraging: ForagingConfig) -> None:
     """MBIE-EB: a state whose only exit leads to an uncertain pair is worth more than with a
     decision-time bonus; an untried pair is worth (R_max + beta * range) / (1 - gamma)."""
     agent = _agent(foraging, "mbie")
@@ -202,7 +202,7 @@ def test_mbie_propagates_the_bonus(foraging: WorldConfig) -> None:
     assert q[1] == pytest.approx(beta + 0.9 * v_s, rel=1e-4)
 
 
-def test_posterior_optimistic_untried(foraging: WorldConfig) -> None:
+def test_posterior_optimistic_untried(foraging: ForagingConfig) -> None:
     """untried: optimistic keeps rmax's value for untried pairs and samples the tried ones."""
     agent = _agent(foraging, "posterior", posterior=type(load_task(FORAGE).learning.posterior)(
         untried="optimistic"))
@@ -215,7 +215,7 @@ def test_posterior_optimistic_untried(foraging: WorldConfig) -> None:
 
 
 @pytest.mark.parametrize("explorer", ["rmax", "posterior", "mbie"])
-def test_explorers_are_deterministic_per_seed(foraging: WorldConfig, explorer: str) -> None:
+def test_explorers_are_deterministic_per_seed(foraging: ForagingConfig, explorer: str) -> None:
     def actions(seed: int) -> list[str]:
         agent = _agent(foraging, explorer, seed=seed, epsilon=0.2)
         _near_tie(agent, 12, 20)

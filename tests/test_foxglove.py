@@ -34,13 +34,13 @@ from afford.logs.foxglove import (
     step_line,
 )
 from afford.simulate import run_simulate
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 
 JS = Path(__file__).resolve().parent / "js" / "read_mcap.cjs"
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory, foraging: WorldConfig) -> Path:
+def run(tmp_path_factory: pytest.TempPathFactory, foraging: ForagingConfig) -> Path:
     d = tmp_path_factory.mktemp("fox") / "run"
     run_simulate(foraging, EXPLORE, d, experiences=250, seed=4, progress=False)
     return d / "experiences.mcap"
@@ -220,7 +220,7 @@ def test_scene_messages_are_as_protobuf_serializes_them(run: Path) -> None:
 
 
 def test_no_foxglove_leaves_the_json_channels_as_they_were(tmp_path: Path,
-                                                           foraging: WorldConfig) -> None:
+                                                           foraging: ForagingConfig) -> None:
     a, b = tmp_path / "a", tmp_path / "b"
     run_simulate(foraging, EXPLORE, a, experiences=120, seed=9, progress=False)
     run_simulate(foraging, EXPLORE, b, experiences=120, seed=9, progress=False, foxglove=False)

@@ -39,7 +39,7 @@ from afford.tasks import TrainConfig, load_task
 from afford.train_policy import run_train_policy
 from afford.types import Experience
 from afford.worlds.foraging import KIND
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.language import SNAPSHOT_SPACE
 from afford.worlds.foraging.types import COLORS, HeldObject, Pose, SeenObject, Snapshot
 
@@ -294,7 +294,7 @@ def test_no_split_without_evidence(rep: AcquiredRepresentation) -> None:
 # whole runs
 # ---------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def conditions_file(tmp_path_factory: pytest.TempPathFactory, foraging: WorldConfig) -> Path:
+def conditions_file(tmp_path_factory: pytest.TempPathFactory, foraging: ForagingConfig) -> Path:
     """Conditions learned quickly from a short random-policy log."""
     from afford.simulate import run_simulate
 
@@ -322,7 +322,7 @@ def _state_space(d: Path) -> dict:
 
 @pytest.mark.parametrize(("representation", "n", "seed"), [("expert", 40, 11),
                                                             ("acquired", 150, 6)])  # seed 6 splits at 140 (posterior explorer, paper split test)
-def test_run_is_deterministic(tmp_path: Path, foraging: WorldConfig, small_task: TrainConfig,
+def test_run_is_deterministic(tmp_path: Path, foraging: ForagingConfig, small_task: TrainConfig,
                               conditions_file: Path, representation: str, n: int,
                               seed: int) -> None:
     dirs = [tmp_path / "a", tmp_path / "b"]
@@ -346,7 +346,7 @@ def test_run_is_deterministic(tmp_path: Path, foraging: WorldConfig, small_task:
     assert [e.to_dict() for e in read_log(c).experiences] != [e.to_dict() for e in ea]
 
 
-def test_terminal_experiences_end_episodes(tmp_path: Path, foraging: WorldConfig,
+def test_terminal_experiences_end_episodes(tmp_path: Path, foraging: ForagingConfig,
                                            small_task: TrainConfig) -> None:
     run_train_policy(foraging, small_task, tmp_path, representation="expert", experiences=80,
                      seed=2, progress=False)
@@ -372,7 +372,7 @@ def test_terminal_experiences_end_episodes(tmp_path: Path, foraging: WorldConfig
         prev = e
 
 
-def test_curve_and_outputs_consistent(tmp_path: Path, foraging: WorldConfig,
+def test_curve_and_outputs_consistent(tmp_path: Path, foraging: ForagingConfig,
                                       small_task: TrainConfig) -> None:
     res = run_train_policy(foraging, small_task, tmp_path, representation="discretized:50",
                            experiences=45, seed=0, progress=False)
@@ -391,14 +391,14 @@ def test_curve_and_outputs_consistent(tmp_path: Path, foraging: WorldConfig,
 # ---------------------------------------------------------------------------------------------
 # errors
 # ---------------------------------------------------------------------------------------------
-def test_acquired_needs_conditions(tmp_path: Path, foraging: WorldConfig,
+def test_acquired_needs_conditions(tmp_path: Path, foraging: ForagingConfig,
                                    small_task: TrainConfig) -> None:
     with pytest.raises(AffordError, match="--conditions: required for representation 'acquired'"):
         run_train_policy(foraging, small_task, tmp_path / "r", representation="acquired",
                          experiences=5, progress=False)
 
 
-def test_conditions_of_other_action_set(tmp_path: Path, foraging: WorldConfig,
+def test_conditions_of_other_action_set(tmp_path: Path, foraging: ForagingConfig,
                                         small_task: TrainConfig, conditions_file: Path) -> None:
     data = yaml.safe_load(conditions_file.read_text())
     conds = data["conditions"]
@@ -461,7 +461,7 @@ def test_forage_task_file_loads() -> None:
 
 @pytest.mark.parametrize("spec", ["discrete:10", "discretized:0", "discretized:-5",
                                   "discretized:x", "expert:3", ""])
-def test_bad_representation(tmp_path: Path, foraging: WorldConfig, small_task: TrainConfig,
+def test_bad_representation(tmp_path: Path, foraging: ForagingConfig, small_task: TrainConfig,
                             spec: str) -> None:
     with pytest.raises(AffordError, match="representation: expected") as ei:
         run_train_policy(foraging, small_task, tmp_path / "r", representation=spec,
@@ -470,7 +470,7 @@ def test_bad_representation(tmp_path: Path, foraging: WorldConfig, small_task: T
     assert not (tmp_path / "r").exists()  # nothing written for a bad spec
 
 
-def test_bad_experiences(tmp_path: Path, foraging: WorldConfig, small_task: TrainConfig) -> None:
+def test_bad_experiences(tmp_path: Path, foraging: ForagingConfig, small_task: TrainConfig) -> None:
     with pytest.raises(AffordError, match="--experiences"):
         run_train_policy(foraging, small_task, tmp_path / "r", representation="expert",
                          experiences=0, progress=False)
@@ -538,7 +538,7 @@ def test_code_defaults_match_the_shipped_task_file() -> None:
 
 
 @pytest.mark.parametrize("kind", ["count", "ucb"])
-def test_exploration_bonus_retries_a_penalised_action(foraging: WorldConfig, kind: str) -> None:
+def test_exploration_bonus_retries_a_penalised_action(foraging: ForagingConfig, kind: str) -> None:
     """In state s, find (reward 0) was tried many times and pick (reward -1) three times.
     The count bonus never brings pick back; the UCB bonus does once N(s) is large enough,
     because its bonus grows with ln N(s) while find's shrinks with n(s, find)."""
@@ -623,7 +623,7 @@ def test_one_row_labels_are_the_vectorised_labels(rep: AcquiredRepresentation, s
         assert [rl.region_of_row(x.tolist()) for x in X] == rl.regions(X).tolist()
 
 
-def test_evaluation_cache_equals_fresh_evaluations(tmp_path: Path, foraging: WorldConfig,
+def test_evaluation_cache_equals_fresh_evaluations(tmp_path: Path, foraging: ForagingConfig,
                                                    small_task: TrainConfig,
                                                    conditions_file: Path,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:

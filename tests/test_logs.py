@@ -26,7 +26,7 @@ from afford.logs import (
 )
 from afford.logs.foxglove import FOXGLOVE_TOPICS
 from afford.simulate import run_simulate
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 
 
 def test_round_trip(small_log: Path) -> None:
@@ -63,7 +63,7 @@ def test_schemas_are_json_schema(small_log: Path) -> None:
                for ch in summary.channels.values())
 
 
-def test_same_seed_same_experiences(tmp_path: Path, foraging: WorldConfig) -> None:
+def test_same_seed_same_experiences(tmp_path: Path, foraging: ForagingConfig) -> None:
     a, b = tmp_path / "a", tmp_path / "b"
     run_simulate(foraging, EXPLORE, a, experiences=60, seed=11, progress=False)
     run_simulate(foraging, EXPLORE, b, experiences=60, seed=11, progress=False)
@@ -370,7 +370,7 @@ def test_writer_refuses_non_finite_numbers(tmp_path: Path, small_log: Path) -> N
     assert b"Infinity" not in p.read_bytes()
 
 
-def test_simulate_with_an_infinite_config_value(tmp_path: Path, foraging: WorldConfig) -> None:
+def test_simulate_with_an_infinite_config_value(tmp_path: Path, foraging: ForagingConfig) -> None:
     cfg = foraging.model_copy(update={"sonar": foraging.sonar.model_copy(
         update={"range": float("inf")})})
     with pytest.raises(LogError, match=r"key 'src\.sonar\[\d\]': expected a finite number .* "
@@ -515,7 +515,7 @@ def test_same_seed_gives_the_same_log_bytes_whatever_the_pace(tmp_path: Path,
     between experiences writes the same file as a fast one."""
     import afford.logs.writer as writer
 
-    run_simulate(WorldConfig(), EXPLORE, tmp_path / "fast", experiences=300, seed=5,
+    run_simulate(ForagingConfig(), EXPLORE, tmp_path / "fast", experiences=300, seed=5,
                  progress=False)
     real = writer.LogWriter.experience
 
@@ -524,7 +524,7 @@ def test_same_seed_gives_the_same_log_bytes_whatever_the_pace(tmp_path: Path,
         real(self, *args, **kwargs)
 
     monkeypatch.setattr(writer.LogWriter, "experience", slow)
-    run_simulate(WorldConfig(), EXPLORE, tmp_path / "slow", experiences=300, seed=5,
+    run_simulate(ForagingConfig(), EXPLORE, tmp_path / "slow", experiences=300, seed=5,
                  progress=False)
     fast = (tmp_path / "fast" / "experiences.mcap").read_bytes()
     assert fast == (tmp_path / "slow" / "experiences.mcap").read_bytes()

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from conftest import EXPLORE, afford_command, cli_env
 
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 
 #: KB of peak RSS per experience above the small log's peak (twice the measured 7.7)
 BOUND_KB_PER_EXPERIENCE = 16.0
@@ -37,7 +37,7 @@ def peak_rss_mb(args: list[str]) -> float:
     return usage.ru_maxrss / 1024  # Linux: KB
 
 
-def test_learn_conditions_memory_per_experience(tmp_path: Path, foraging: WorldConfig) -> None:
+def test_learn_conditions_memory_per_experience(tmp_path: Path, foraging: ForagingConfig) -> None:
     from afford.simulate import run_simulate
 
     peaks = {}

@@ -46,7 +46,7 @@ from afford.replay import (
 )
 from afford.types import Experience, JSONDict
 from afford.worlds.drawing import Drawing
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.drawing import ForagingDrawing
 from afford.worlds.foraging.objects import WorldObject
 from afford.worlds.foraging.types import SKILLS, HeldObject, Pose, Snapshot
@@ -114,7 +114,7 @@ def hand_log(with_events: bool = True, labels: bool = False) -> Log:
 
 
 def foraging_world(drawing: Drawing | None = None) -> ReplayWorld:
-    return ReplayWorld(name="foraging", config=WorldConfig(), skills=SKILLS,
+    return ReplayWorld(name="foraging", config=ForagingConfig(), skills=SKILLS,
                        drawing=drawing if drawing is not None else ForagingDrawing())
 
 

@@ -7,7 +7,7 @@ import pytest
 from afford.errors import AffordError
 from afford.policy.states import Representation, build_representation, parse_spec
 from afford.worlds.foraging import KIND
-from afford.worlds.foraging.config import GripperConfig, WorldConfig
+from afford.worlds.foraging.config import ForagingConfig, GripperConfig
 from afford.worlds.foraging.representations import (
     EXPERT_STATES,
     DiscretizedRepresentation,
@@ -16,7 +16,7 @@ from afford.worlds.foraging.representations import (
 from afford.worlds.foraging.types import HeldObject, Pose, SeenObject, Snapshot
 
 
-def parse_representation(spec: str, world: WorldConfig,
+def parse_representation(spec: str, world: ForagingConfig,
                          acquired: Representation | None = None) -> Representation:
     return build_representation(spec, KIND, world, acquired=acquired)
 
@@ -39,7 +39,7 @@ def snap(*visible: SeenObject, held: HeldObject | None = None) -> Snapshot:
     )
 
 
-WORLD = WorldConfig()  # gripper.max_size = 250, gripper.reach = 500
+WORLD = ForagingConfig()  # gripper.max_size = 250, gripper.reach = 500
 
 
 @pytest.mark.parametrize(
@@ -66,7 +66,7 @@ def test_expert_labels(snapshot: Snapshot, expected: str) -> None:
 
 
 def test_expert_uses_world_gripper_limits() -> None:
-    world = WorldConfig(gripper=GripperConfig(max_size=150, reach=1000))
+    world = ForagingConfig(gripper=GripperConfig(max_size=150, reach=1000))
     rep = ExpertRepresentation(world)
     assert rep.label(snap(obj(200, 400))) == "large_visible"
     assert rep.label(snap(obj(100, 900))) == "small_reach"

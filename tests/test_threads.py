@@ -9,7 +9,7 @@ ran a body's finalizer that removed a shape from the episode's old space while t
 was emptying and freeing that very space (``cpSpace.c:507: !space->locked``, or exit 139).
 
 The world therefore empties a space, on its own thread, before it lets go of it
-(``World.empty_space``): no finalizer can then find its object in a space, so each touches only
+(``Arena.empty_space``): no finalizer can then find its object in a space, so each touches only
 its own memory, in whatever thread it runs.
 """
 
@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 from pymunk._chipmunk import ffi, lib
 
-from afford.worlds.foraging.arena import World
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.arena import Arena
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.skills import run_action
 
 
@@ -43,7 +43,7 @@ def test_reset_leaves_nothing_in_the_space_it_lets_go_of() -> None:
     """After a reset, no shape, body or constraint of the previous episode is in a space: a
     collection in any thread may free them at once, and their finalizers must not touch a
     space (fails on the code that crashed: the old space still held 17 shapes)."""
-    world = World(WorldConfig())
+    world = Arena(ForagingConfig())
     rng = np.random.default_rng(3)
     for episode in range(6):
         world.reset(rng)
@@ -65,8 +65,8 @@ def test_a_collection_in_another_thread_beside_the_episodes() -> None:
     code = r"""
 import gc, sys, threading
 import numpy as np
-from afford.worlds.foraging.arena import World
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.arena import Arena
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.skills import run_action
 
 def run(threaded):
@@ -77,7 +77,7 @@ def run(threaded):
     t = threading.Thread(target=churn, daemon=True)
     if threaded:
         t.start()
-    world, rng, out = World(WorldConfig()), np.random.default_rng(7), []
+    world, rng, out = Arena(ForagingConfig()), np.random.default_rng(7), []
     try:
         for _ in range(300):
             out.append(world.reset(rng).holding)

@@ -8,17 +8,17 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from afford.worlds.foraging.arena import World
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.arena import Arena
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.expert import expert_action
 from afford.worlds.foraging.objects import WorldObject
 from afford.worlds.foraging.skills import run_action
 
 
-def _random_rollout(cfg: WorldConfig, seed: int, n: int):
+def _random_rollout(cfg: ForagingConfig, seed: int, n: int):
     """Yield (src, result, dest, world) for n random actions over fresh episodes of 10 actions."""
     rng = np.random.default_rng(seed)
-    world = World(cfg)
+    world = Arena(cfg)
     k = 0
     while k < n:
         snap = world.reset(rng)
@@ -31,14 +31,14 @@ def _random_rollout(cfg: WorldConfig, seed: int, n: int):
             k += 1
 
 
-def test_find_always_succeeds_in_foraging(foraging: WorldConfig) -> None:
+def test_find_always_succeeds_in_foraging(foraging: ForagingConfig) -> None:
     outcomes = [res.outcome for src, res, dest, _ in _random_rollout(foraging, 1, 600)
                 if res.action == "find"]
     assert len(outcomes) > 100
     assert all(o == "success" for o in outcomes)
 
 
-def test_find_fails_often_from_nothing_in_view_in_sparse(sparse: WorldConfig) -> None:
+def test_find_fails_often_from_nothing_in_view_in_sparse(sparse: ForagingConfig) -> None:
     blind = [res.outcome for src, res, dest, _ in _random_rollout(sparse, 2, 800)
              if res.action == "find" and not src.visible]
     assert len(blind) >= 30
@@ -46,13 +46,13 @@ def test_find_fails_often_from_nothing_in_view_in_sparse(sparse: WorldConfig) ->
     assert 0.2 <= share <= 0.95, share
 
 
-def test_find_stops_on_a_new_object(foraging: WorldConfig) -> None:
+def test_find_stops_on_a_new_object(foraging: ForagingConfig) -> None:
     for src, res, dest, _ in _random_rollout(foraging, 3, 300):
         if res.action == "find" and src.visible and dest.visible and res.t_end - res.t_start < 3.9:
             assert dest.visible[0].id != src.visible[0].id
 
 
-def test_pick_respects_grip_limits(foraging: WorldConfig) -> None:
+def test_pick_respects_grip_limits(foraging: ForagingConfig) -> None:
     g = foraging.gripper
     n_ok = 0
     for src, res, dest, _ in _random_rollout(foraging, 4, 1500):
@@ -68,8 +68,8 @@ def test_pick_respects_grip_limits(foraging: WorldConfig) -> None:
     assert n_ok > 10
 
 
-def test_large_objects_cannot_be_picked_even_when_reached(foraging: WorldConfig) -> None:
-    world = World(foraging)
+def test_large_objects_cannot_be_picked_even_when_reached(foraging: ForagingConfig) -> None:
+    world = Arena(foraging)
     rng = np.random.default_rng(5)
     tried = 0
     for _ in range(60):
@@ -85,8 +85,8 @@ def test_large_objects_cannot_be_picked_even_when_reached(foraging: WorldConfig)
     assert tried >= 5
 
 
-def test_pick_after_goto_succeeds_on_small(foraging: WorldConfig) -> None:
-    world = World(foraging)
+def test_pick_after_goto_succeeds_on_small(foraging: ForagingConfig) -> None:
+    world = Arena(foraging)
     rng = np.random.default_rng(6)
     ok = tried = 0
     for _ in range(80):
@@ -101,8 +101,8 @@ def test_pick_after_goto_succeeds_on_small(foraging: WorldConfig) -> None:
     assert tried >= 10 and ok == tried
 
 
-def test_drop_always_succeeds_and_puts_object_back(foraging: WorldConfig) -> None:
-    world = World(foraging)
+def test_drop_always_succeeds_and_puts_object_back(foraging: ForagingConfig) -> None:
+    world = Arena(foraging)
     rng = np.random.default_rng(7)
     for _ in range(20):
         world.reset(rng, start_holding=True)
@@ -115,7 +115,7 @@ def test_drop_always_succeeds_and_puts_object_back(foraging: WorldConfig) -> Non
         assert run_action(world, "drop").outcome == "success"  # nothing held: still success
 
 
-def test_every_action_ends_within_its_timeout(foraging: WorldConfig, sparse: WorldConfig) -> None:
+def test_every_action_ends_within_its_timeout(foraging: ForagingConfig, sparse: ForagingConfig) -> None:
     for cfg in (foraging, sparse):
         ac = cfg.actions
         limit = {"find": min(ac.find_timeout, 2 * math.pi / cfg.robot.max_turn_rate),
@@ -124,10 +124,10 @@ def test_every_action_ends_within_its_timeout(foraging: WorldConfig, sparse: Wor
             assert res.t_end - res.t_start <= limit[res.action] + 0.11, res
 
 
-def test_walls_block_the_robot(foraging: WorldConfig) -> None:
+def test_walls_block_the_robot(foraging: ForagingConfig) -> None:
     cfg = foraging.model_copy(deep=True)
     cfg.objects.count = 0
-    world = World(cfg)
+    world = Arena(cfg)
     world.reset(np.random.default_rng(0), start_holding=False)
     world.place_robot(1500.0, 1500.0, 0.0)
     for _ in range(200):  # 20 s at full speed would cross the arena 2.7 times
@@ -136,10 +136,10 @@ def test_walls_block_the_robot(foraging: WorldConfig) -> None:
     assert x <= cfg.arena.width - cfg.robot.radius + 10.0
 
 
-def test_occlusion_hides_objects_behind_others(foraging: WorldConfig) -> None:
+def test_occlusion_hides_objects_behind_others(foraging: ForagingConfig) -> None:
     cfg = foraging.model_copy(deep=True)
     cfg.objects.count = 0
-    world = World(cfg)
+    world = Arena(cfg)
     world.reset(np.random.default_rng(0), start_holding=False)
     world.place_robot(500.0, 1500.0, 0.0)
     world._add_object(WorldObject(id=0, color="red", shape="square", size=400.0, x=1200.0, y=1500.0))
@@ -150,9 +150,9 @@ def test_occlusion_hides_objects_behind_others(foraging: WorldConfig) -> None:
     assert seen[0].distance == pytest.approx(1200.0 - 200.0 - 650.0, abs=1.0)
 
 
-def _expert_pick_share(cfg: WorldConfig, seed: int, episodes: int, max_actions: int) -> float:
+def _expert_pick_share(cfg: ForagingConfig, seed: int, episodes: int, max_actions: int) -> float:
     """Share of fresh episodes in which the scripted expert picks an object."""
-    world = World(cfg)
+    world = Arena(cfg)
     rng = np.random.default_rng(seed)
     picked = 0
     for _ in range(episodes):
@@ -166,21 +166,21 @@ def _expert_pick_share(cfg: WorldConfig, seed: int, episodes: int, max_actions: 
     return picked / episodes
 
 
-def test_expert_picks_in_almost_every_episode(foraging: WorldConfig) -> None:
+def test_expert_picks_in_almost_every_episode(foraging: ForagingConfig) -> None:
     assert _expert_pick_share(foraging, 9, 40, 15) >= 38 / 40
 
 
-def test_expert_works_in_every_configured_world(foraging: WorldConfig, sparse: WorldConfig) -> None:
+def test_expert_works_in_every_configured_world(foraging: ForagingConfig, sparse: ForagingConfig) -> None:
     for cfg, need in ((foraging, 0.9), (sparse, 0.3)):
         assert _expert_pick_share(cfg, 10, 30, 25) >= need, cfg.name
 
 
-def test_snapshot_is_json_serialisable(foraging: WorldConfig) -> None:
+def test_snapshot_is_json_serialisable(foraging: ForagingConfig) -> None:
     import json
 
     from afford.worlds.foraging.types import Snapshot
 
-    world = World(foraging)
+    world = Arena(foraging)
     s = world.reset(np.random.default_rng(1), start_holding=True)
     d = json.loads(json.dumps(s.to_dict()))
     assert Snapshot.from_dict(d) == s
@@ -189,7 +189,7 @@ def test_snapshot_is_json_serialisable(foraging: WorldConfig) -> None:
     assert list(s.visible) == sorted(s.visible, key=lambda o: (o.distance, o.id))
 
 
-def random_walk(world: World, seed: int, episodes: int, ticks: int,
+def random_walk(world: Arena, seed: int, episodes: int, ticks: int,
                 layouts: int) -> Iterator[None]:
     """Random commands, one per tick, over ``episodes`` layouts (seeds ``layouts + k``);
     yields after every tick."""
@@ -202,12 +202,12 @@ def random_walk(world: World, seed: int, episodes: int, ticks: int,
 
 
 @pytest.mark.parametrize("world_name", ["foraging", "sparse"])
-def test_lazy_camera_queries_equal_the_full_camera(world_name: str, foraging: WorldConfig,
-                                                   sparse: WorldConfig) -> None:
+def test_lazy_camera_queries_equal_the_full_camera(world_name: str, foraging: ForagingConfig,
+                                                   sparse: ForagingConfig) -> None:
     """closest_visible() and observe() (the per-tick fast paths of find and goto) report
     exactly what camera() reports, in every pose a random walk reaches."""
     cfg = foraging if world_name == "foraging" else sparse
-    world = World(cfg)
+    world = Arena(cfg)
     checked = 0
     for _ in random_walk(world, seed=5, episodes=4, ticks=60, layouts=100):
         ids = list(world.objects)
@@ -221,7 +221,7 @@ def test_lazy_camera_queries_equal_the_full_camera(world_name: str, foraging: Wo
     assert checked > 20, "the walk should see objects"
 
 
-def _sonar_by_pymunk(world: World) -> tuple[float, ...]:
+def _sonar_by_pymunk(world: Arena) -> tuple[float, ...]:
     """The sonar ring as plain pymunk segment queries against walls and objects."""
     import pymunk
 
@@ -241,11 +241,11 @@ def _sonar_by_pymunk(world: World) -> tuple[float, ...]:
 
 
 @pytest.mark.parametrize("world_name", ["foraging", "sparse"])
-def test_sonar_equals_pymunk_queries(world_name: str, foraging: WorldConfig,
-                                     sparse: WorldConfig) -> None:
+def test_sonar_equals_pymunk_queries(world_name: str, foraging: ForagingConfig,
+                                     sparse: ForagingConfig) -> None:
     """The sonar's analytic walls and bounding-circle pre-test give pymunk's ranges."""
     cfg = foraging if world_name == "foraging" else sparse
-    world = World(cfg)
+    world = Arena(cfg)
     short = 0
     for _ in random_walk(world, seed=6, episodes=3, ticks=80, layouts=200):
         got, ref = world.sonar(), _sonar_by_pymunk(world)
@@ -254,13 +254,13 @@ def test_sonar_equals_pymunk_queries(world_name: str, foraging: WorldConfig,
     assert short > 100, "beams should hit walls and objects"
 
 
-def test_drive_holds_the_command_for_a_tick(foraging: WorldConfig) -> None:
+def test_drive_holds_the_command_for_a_tick(foraging: ForagingConfig) -> None:
     """In free space a tick moves the robot along the chord of the commanded arc; the first
     physics step of a tick still carries the previous command (pymunk integrates positions
     before it solves the drive's joints)."""
     cfg = foraging.model_copy(deep=True)
     cfg.objects.count = 0
-    world = World(cfg)
+    world = Arena(cfg)
     world.reset(np.random.default_rng(0))
     world.place_robot(1500.0, 1500.0, 0.0)
     n, dt = world.steps_per_tick, cfg.physics.dt
@@ -278,9 +278,9 @@ def test_drive_holds_the_command_for_a_tick(foraging: WorldConfig) -> None:
     assert (world.pose.x, world.pose.y) == pytest.approx((x1, y1), abs=1e-9)
 
 
-def _find_turns(cfg: WorldConfig, seed: int) -> list[float]:
+def _find_turns(cfg: ForagingConfig, seed: int) -> list[float]:
     """Signed heading change of each of 40 finds from fresh layouts of one generator."""
-    world = World(cfg)
+    world = Arena(cfg)
     rng = np.random.default_rng(seed)
     turns = []
     for _ in range(8):
@@ -293,7 +293,7 @@ def _find_turns(cfg: WorldConfig, seed: int) -> list[float]:
     return turns
 
 
-def test_find_sweep_random_turns_both_ways_deterministically(foraging: WorldConfig) -> None:
+def test_find_sweep_random_turns_both_ways_deterministically(foraging: ForagingConfig) -> None:
     ccw = _find_turns(foraging, 12)
     assert all(t > 0 for t in ccw)
     cfg = foraging.model_copy(update={"actions": foraging.actions.model_copy(
@@ -302,26 +302,26 @@ def test_find_sweep_random_turns_both_ways_deterministically(foraging: WorldConf
     assert sum(t < 0 for t in rand) >= 8 and sum(t > 0 for t in rand) >= 8
     assert rand == _find_turns(cfg, 12)  # same seed, same sweeps
     # the layouts do not depend on the option: the same objects in the same places
-    a, b = World(foraging), World(cfg)
+    a, b = Arena(foraging), Arena(cfg)
     a.reset(np.random.default_rng(3))
     b.reset(np.random.default_rng(3))
     assert a.layout() == b.layout()
 
 
-def _per_step(cfg: WorldConfig) -> WorldConfig:
+def _per_step(cfg: ForagingConfig) -> ForagingConfig:
     out = cfg.model_copy(deep=True)
     out.actions.drive = "per_step"
     return out
 
 
-def test_per_step_drive_keeps_the_phenomena(foraging: WorldConfig, sparse: WorldConfig) -> None:
+def test_per_step_drive_keeps_the_phenomena(foraging: ForagingConfig, sparse: ForagingConfig) -> None:
     """``actions.drive: per_step`` (the earlier drive): find fails from nothing in view in the
     sparse world, large objects resist pick after a successful goto, walls block the robot."""
     ps, ps_sparse = _per_step(foraging), _per_step(sparse)
     blind = [res.outcome for src, res, _, _ in _random_rollout(ps_sparse, 2, 500)
              if res.action == "find" and not src.visible]
     assert len(blind) >= 20 and 0.2 <= sum(o == "failure" for o in blind) / len(blind) <= 0.95
-    world = World(ps)
+    world = Arena(ps)
     rng = np.random.default_rng(5)
     tried = 0
     for _ in range(60):
@@ -335,7 +335,7 @@ def test_per_step_drive_keeps_the_phenomena(foraging: WorldConfig, sparse: World
     assert tried >= 5
     empty = ps.model_copy(deep=True)
     empty.objects.count = 0
-    world = World(empty)
+    world = Arena(empty)
     world.reset(np.random.default_rng(0), start_holding=False)
     world.place_robot(1500.0, 1500.0, 0.0)
     for _ in range(200):
@@ -344,11 +344,11 @@ def test_per_step_drive_keeps_the_phenomena(foraging: WorldConfig, sparse: World
 
 
 @pytest.mark.parametrize("drive", ["per_step", "tick"])
-def test_both_drives_are_deterministic_and_differ(drive: str, foraging: WorldConfig) -> None:
+def test_both_drives_are_deterministic_and_differ(drive: str, foraging: ForagingConfig) -> None:
     cfg = foraging.model_copy(deep=True)
     cfg.actions.drive = drive  # type: ignore[assignment]
 
-    def trail(c: WorldConfig) -> list[tuple[str, str, tuple[float, ...]]]:
+    def trail(c: ForagingConfig) -> list[tuple[str, str, tuple[float, ...]]]:
         return [(res.action, res.outcome, res.trace[-1]) for _, res, _, _ in _random_rollout(c, 9, 120)]
 
     assert trail(cfg) == trail(cfg)
@@ -357,13 +357,13 @@ def test_both_drives_are_deterministic_and_differ(drive: str, foraging: WorldCon
     assert trail(cfg) != trail(other)  # the option is really used
 
 
-def _wedge_scene(cfg: WorldConfig) -> World:
+def _wedge_scene(cfg: ForagingConfig) -> Arena:
     """The robot (radius 150) faces a small target 1300 mm ahead, behind a 200 mm gap between a
     small and a large circle (both outside the view cone): a gap narrower than the robot,
     through which the target stays in view; the small circle's side is open."""
     c = cfg.model_copy(deep=True)
     c.objects.count = 0
-    world = World(c)
+    world = Arena(c)
     world.reset(np.random.default_rng(0), start_holding=False)
     world.place_robot(1200.0, 1500.0, 0.0)
     world._add_object(WorldObject(id=0, color="red", shape="circle", size=100.0, x=1400.0, y=1650.0))
@@ -373,7 +373,7 @@ def _wedge_scene(cfg: WorldConfig) -> World:
     return world
 
 
-def test_goto_detours_out_of_a_wedge_with_the_tick_drive(foraging: WorldConfig,
+def test_goto_detours_out_of_a_wedge_with_the_tick_drive(foraging: ForagingConfig,
                                                          monkeypatch: pytest.MonkeyPatch) -> None:
     import afford.worlds.foraging.skills as skills
 
@@ -392,13 +392,13 @@ def test_goto_detours_out_of_a_wedge_with_the_tick_drive(foraging: WorldConfig,
     assert world.observe(2) is not None  # ... with its target still in view
 
 
-def test_chipmunk_helpers_match_pymunk(foraging: WorldConfig) -> None:
+def test_chipmunk_helpers_match_pymunk(foraging: ForagingConfig) -> None:
     """afford.worlds.foraging.chipmunk calls Chipmunk's C functions directly: the same results
     as the pymunk calls they replace, bit for bit (steps, segment and point queries)."""
     from afford.worlds.foraging import chipmunk as cp
     from afford.worlds.foraging.arena import _SONAR_FILTER
 
-    worlds = [World(foraging), World(foraging)]
+    worlds = [Arena(foraging), Arena(foraging)]
     for w in worlds:
         w.reset(np.random.default_rng(5))
     rng = np.random.default_rng(6)
@@ -427,12 +427,12 @@ def test_chipmunk_helpers_match_pymunk(foraging: WorldConfig) -> None:
 
 
 @pytest.mark.parametrize("drive", ["tick", "per_step"])
-def test_hold_is_ticks_of_no_command(foraging: WorldConfig, drive: str) -> None:
-    """World.hold(n) (pick and drop holding still) is n ticks of (0, 0), bit for bit, also
+def test_hold_is_ticks_of_no_command(foraging: ForagingConfig, drive: str) -> None:
+    """Arena.hold(n) (pick and drop holding still) is n ticks of (0, 0), bit for bit, also
     right after driving (the drive's one-step lag) and pushed against a wall."""
     cfg = foraging.model_copy(update={"actions": foraging.actions.model_copy(
         update={"drive": drive})})
-    worlds = [World(cfg), World(cfg)]
+    worlds = [Arena(cfg), Arena(cfg)]
     for w in worlds:
         w.reset(np.random.default_rng(8))
         w.place_robot(cfg.robot.radius + 20.0, 1500.0, math.pi)  # facing the left wall

@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from afford.worlds.base import WorldKind
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.expert import expert_action
 from afford.worlds.foraging.language import LANGUAGE
 from afford.worlds.foraging.observation import OBSERVATION
@@ -50,7 +50,7 @@ def _drawing() -> Any:
 
 KIND = WorldKind(
     name="foraging",
-    config=WorldConfig,
+    config=ForagingConfig,
     make=ForagingWorld,
     skills=SKILLS,
     language=LANGUAGE,
@@ -65,4 +65,4 @@ KIND = WorldKind(
     description="the paper's pymunk foraging arena (find, goto, pick, drop)",
 )
 
-__all__ = ["KIND", "ForagingWorld", "WorldConfig"]
+__all__ = ["KIND", "ForagingWorld", "ForagingConfig"]

@@ -14,7 +14,7 @@ Description
     controller or a snapshot asks, from the pose copied once per tick, and a reading is reused
     while neither the pose nor the objects changed.
 Observations
-    :meth:`World.snapshot` returns a :class:`afford.worlds.foraging.types.Snapshot`: odometry,
+    :meth:`Arena.snapshot` returns a :class:`afford.worlds.foraging.types.Snapshot`: odometry,
     sonar ring, gripper state and the camera's visible objects sorted by distance (from the
     gripper point, at the robot's front, to the object's nearest surface).
 
@@ -34,7 +34,7 @@ import pymunk
 from afford.errors import AffordError
 from afford.types import Rng
 from afford.worlds.foraging import chipmunk as cp
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.objects import CAT_OBJECT, CAT_ROBOT, CAT_WALL, WorldObject
 from afford.worlds.foraging.types import Pose, SeenObject, Snapshot
 
@@ -61,10 +61,10 @@ def wrap_angle(a: float) -> float:
     return a - math.pi
 
 
-class World:
+class Arena:
     """One foraging world instance. Call :meth:`reset` before use."""
 
-    def __init__(self, cfg: WorldConfig) -> None:
+    def __init__(self, cfg: ForagingConfig) -> None:
         self.cfg = cfg
         self.steps_per_tick = max(1, round(1.0 / (cfg.physics.control_rate * cfg.physics.dt)))
         self.tick_dt = self.steps_per_tick * cfg.physics.dt

@@ -24,7 +24,7 @@ MAX_TIMEOUT = 600.0
 MAX_DURATION = 60.0
 #: Radius of the bounding disc of an object of size 1, by shape (as WorldObject.radius).
 BOUNDING_RADIUS = {"circle": 0.5, "square": 1.0 / math.sqrt(2.0), "triangle": 1.0 / math.sqrt(3.0)}
-#: Largest crowding (:meth:`WorldConfig.crowding`) of a world whose objects the arena's random
+#: Largest crowding (:meth:`ForagingConfig.crowding`) of a world whose objects the arena's random
 #: placement (200 tries per object, else the object is skipped) places reliably. Measured with
 #: a copy of the placement code on ~700 random worlds x 100 layouts: no world below 0.33
 #: dropped an object (worlds too small for one object or the robot are rejected before); near
@@ -156,7 +156,7 @@ def _n(x: float) -> str:
     return str(int(x)) if float(x).is_integer() else f"{x:g}"
 
 
-class WorldConfig(StrictModel):
+class ForagingConfig(StrictModel):
     """A foraging world: arena, robot, sensors, grip limits and objects (episode rules: the task).
 
     Cross-key checks (one-line errors before anything runs): goto stops within reach; the robot
@@ -176,7 +176,7 @@ class WorldConfig(StrictModel):
     objects: ObjectsConfig = Field(default_factory=ObjectsConfig)
 
     @model_validator(mode="after")
-    def _cross_checks(self) -> WorldConfig:
+    def _cross_checks(self) -> ForagingConfig:
         a, g = self.actions, self.gripper
         if a.goto_stop_distance > g.reach:
             raise key_error("actions.goto_stop_distance",
@@ -232,12 +232,12 @@ class WorldConfig(StrictModel):
                             f"larger arena)")
 
 
-def load_world(path: Path | str) -> WorldConfig:
+def load_world(path: Path | str) -> ForagingConfig:
     """Load a foraging world config (through the registry, so its checks apply)."""
     from afford.errors import ConfigError
     from afford.worlds import load_world_config
 
     cfg = load_world_config(path)
-    if not isinstance(cfg, WorldConfig):
+    if not isinstance(cfg, ForagingConfig):
         raise ConfigError(f"{path}: expected a foraging world config, got kind {cfg.kind!r}")
     return cfg

@@ -17,7 +17,7 @@ import numpy as np
 
 from afford.types import JSONDict
 from afford.worlds.drawing import Color, Extent, RobotPose, Strip, circle
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.objects import WorldObject
 
 #: Object colours by colour name (the config's ``objects.colors``).
@@ -50,22 +50,22 @@ class ForagingDrawing:
     #: give them in metres, like the geometry (afford/logs/foxglove.py).
     length_properties = ("size",)
 
-    def extent(self, config: WorldConfig, layout: JSONDict) -> Extent:
+    def extent(self, config: ForagingConfig, layout: JSONDict) -> Extent:
         arena = layout.get("arena") or {}
         return (0.0, 0.0, float(arena.get("width", config.arena.width)),
                 float(arena.get("height", config.arena.height)))
 
-    def scenery(self, config: WorldConfig, layout: JSONDict) -> list[Strip]:
+    def scenery(self, config: ForagingConfig, layout: JSONDict) -> list[Strip]:
         _, _, w, h = self.extent(config, layout)
         walls = np.array([(0, 0), (w, 0), (w, h), (0, h), (0, 0)], dtype=float)
         return [Strip(walls, WALL_COLOR, 12.0)]
 
-    def robot(self, config: WorldConfig) -> list[Strip]:
+    def robot(self, config: ForagingConfig) -> list[Strip]:
         r = self.robot_radius(config)
         heading = np.array([(0.0, 0.0), (r * 1.3, 0.0)])
         return [Strip(circle(r, 32), ROBOT_COLOR, 10.0), Strip(heading, ROBOT_COLOR, 10.0)]
 
-    def sensors(self, config: WorldConfig) -> list[Strip]:
+    def sensors(self, config: ForagingConfig) -> list[Strip]:
         fov = float(config.camera.fov)
         rng = min(float(config.camera.range), math.hypot(config.arena.width, config.arena.height))
         arc = np.linspace(-fov / 2.0, fov / 2.0, 17)
@@ -73,7 +73,7 @@ class ForagingDrawing:
                           [0.0, 0.0]])
         return [Strip(cone, CAMERA_COLOR, 4.0)]
 
-    def robot_radius(self, config: WorldConfig) -> float:
+    def robot_radius(self, config: ForagingConfig) -> float:
         return float(config.robot.radius)
 
     def outline(self, obj: JSONDict) -> np.ndarray:

@@ -6,11 +6,11 @@ first (so that it can also run in exploration episodes that start holding).
 
 from __future__ import annotations
 
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.types import Snapshot
 
 
-def expert_action(snap: Snapshot, cfg: WorldConfig) -> str:
+def expert_action(snap: Snapshot, cfg: ForagingConfig) -> str:
     if snap.holding:
         return "drop"
     x = snap.closest

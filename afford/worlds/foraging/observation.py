@@ -13,11 +13,11 @@ import math
 import numpy as np
 
 from afford.worlds.base import Observation
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.types import COLORS, SHAPES, Snapshot
 
 
-def encode(snap: Snapshot, cfg: WorldConfig) -> np.ndarray:
+def encode(snap: Snapshot, cfg: ForagingConfig) -> np.ndarray:
     nc, ns = len(COLORS), len(SHAPES)
     v: list[float] = [snap.pose.x / cfg.arena.width, snap.pose.y / cfg.arena.height,
                       math.cos(snap.pose.theta), math.sin(snap.pose.theta)]
@@ -43,11 +43,11 @@ def encode(snap: Snapshot, cfg: WorldConfig) -> np.ndarray:
     return np.asarray(v, dtype=np.float32)
 
 
-def size(cfg: WorldConfig) -> int:
+def size(cfg: ForagingConfig) -> int:
     return 4 + cfg.sonar.count + (2 + len(COLORS) + len(SHAPES)) + (4 + len(COLORS) + len(SHAPES)) + 1
 
 
-def high(cfg: WorldConfig) -> float:
+def high(cfg: ForagingConfig) -> float:
     diag = math.hypot(cfg.arena.width, cfg.arena.height)
     return max(10.0, diag / 1000.0, float(cfg.objects.count + 1))
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from afford.policy.states import Representation
-from afford.worlds.foraging.config import MAX_DISTANCE, WorldConfig
+from afford.worlds.foraging.config import MAX_DISTANCE, ForagingConfig
 from afford.worlds.foraging.types import Snapshot
 
 #: Labels of the expert representation, in the order of Figure 2(a).
@@ -35,7 +35,7 @@ class ExpertRepresentation(Representation):
 
     name = "expert"
 
-    def __init__(self, world: WorldConfig) -> None:
+    def __init__(self, world: ForagingConfig) -> None:
         self.max_size = float(world.gripper.max_size)
         self.reach = float(world.gripper.reach)
 
@@ -87,7 +87,7 @@ class DiscretizedRepresentation(Representation):
         return f"h={held}|x={seen}"
 
 
-def expert(arg: str | None, world: WorldConfig) -> Representation:
+def expert(arg: str | None, world: ForagingConfig) -> Representation:
     """``expert``: the five states of Figure 2(a)."""
     if arg is not None:
         raise ValueError(f"expert takes no argument, got {arg!r}")
@@ -100,7 +100,7 @@ MIN_BIN_MM = 0.01
 MAX_BIN_MM = MAX_DISTANCE
 
 
-def discretized(arg: str | None, world: WorldConfig) -> Representation:
+def discretized(arg: str | None, world: ForagingConfig) -> Representation:
     """``discretized:N``: sizes and distances binned to N mm."""
     try:
         n = float(arg) if arg is not None else float("nan")

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from afford.worlds.foraging.arena import World
+from afford.worlds.foraging.arena import Arena
 from afford.worlds.foraging.types import SKILLS as ACTIONS
 
 #: Control ticks the goto target may be out of view before goto gives up (occlusion flicker).
@@ -54,7 +54,7 @@ class ActionResult:
     trace: list[tuple[float, float, float, float]] = field(default_factory=list)
 
 
-def _find(world: World) -> tuple[str, float]:
+def _find(world: Arena) -> tuple[str, float]:
     cfg = world.cfg
     first = world.closest_visible()
     start_id = first.id if first else None
@@ -73,7 +73,7 @@ def _find(world: World) -> tuple[str, float]:
     return ("success", 1.0) if world.closest_visible() else ("failure", 0.0)
 
 
-def _goto(world: World) -> tuple[str, float]:
+def _goto(world: Arena) -> tuple[str, float]:
     cfg = world.cfg
     ac, rc = cfg.actions, cfg.robot
     tgt = world.closest_visible()
@@ -122,7 +122,7 @@ def _goto(world: World) -> tuple[str, float]:
     return "failure", float(min(1.0, max(0.0, covered)))
 
 
-def _detour(world: World, deadline: float) -> None:
+def _detour(world: Arena, deadline: float) -> None:
     """goto's way out of a wedge (``drive: tick`` only: a driven body cannot squeeze through a gap
     narrower than itself): back off, turn towards the freer side (sonar), drive past the
     obstacle, turn back; the caller then re-acquires its target by id. Open loop, by odometry,
@@ -142,11 +142,11 @@ def _detour(world: World, deadline: float) -> None:
         world.tick(v, w)
 
 
-def _hold_still(world: World, duration: float) -> None:
+def _hold_still(world: Arena, duration: float) -> None:
     world.hold(max(1, round(duration / world.tick_dt)))
 
 
-def run_action(world: World, action: str) -> ActionResult:
+def run_action(world: Arena, action: str) -> ActionResult:
     """Execute ``action`` in ``world`` until it terminates; return its outcome and trajectory."""
     if action not in ACTIONS:
         raise ValueError(f"action: expected one of {list(ACTIONS)}, got {action!r}")

@@ -9,15 +9,15 @@ from __future__ import annotations
 
 from afford.types import JSONDict
 from afford.worlds.base import Event, SkillResult
-from afford.worlds.foraging.arena import World
-from afford.worlds.foraging.config import WorldConfig
+from afford.worlds.foraging.arena import Arena
+from afford.worlds.foraging.config import ForagingConfig
 from afford.worlds.foraging.skills import run_action
 
 
-class ForagingWorld(World):
+class ForagingWorld(Arena):
     """The pymunk foraging world with the world interface's ``run_skill`` / ``held_object``."""
 
-    def __init__(self, cfg: WorldConfig) -> None:
+    def __init__(self, cfg: ForagingConfig) -> None:
         super().__init__(cfg)
 
     def run_skill(self, skill: str) -> SkillResult:
