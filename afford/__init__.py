@@ -10,3 +10,12 @@ __version__ = "0.1.0"
 from afford.registration import register_lazily as _register_lazily  # noqa: E402
 
 _register_lazily()
+
+
+def __getattr__(name: str) -> object:
+    """``afford.check_world`` (:func:`afford.worlds.check.check_world`), imported when used."""
+    if name == "check_world":
+        from afford.worlds.check import check_world
+
+        return check_world
+    raise AttributeError(f"module 'afford' has no attribute {name!r}")

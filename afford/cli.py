@@ -580,6 +580,27 @@ def explain(
     typer.echo(run_explain(run, as_json=json_, examples=examples, state=state))
 
 
+@app.command("check-world")
+@user_errors
+def check_world(
+    world: Annotated[str, typer.Argument(
+        metavar="WORLD", help="a world config file, a shipped one (world/minigrid-doorkey) "
+                              "or a world kind name (its default config)")],
+    seed: SeedOpt = 0,
+    episodes: Annotated[int, typer.Option(metavar="N", help="rollout episodes, 1..100")] = 3,
+    skills: Annotated[int, typer.Option(metavar="N", help="skills per episode, 1..1000")] = 20,
+) -> None:
+    """Check that a world keeps the world contract, one verdict per line (exit 1 on a failure)."""
+    _at_least("--seed", seed, 0, MAX_SEED)
+    _at_least("--episodes", episodes, 1, 100)
+    _at_least("--skills", skills, 1, 1000)
+    from afford.worlds.check import run_check_world
+
+    code = run_check_world(world, seed=seed, episodes=episodes, skills=skills, echo=typer.echo)
+    if code:
+        raise typer.Exit(code)
+
+
 def run() -> None:  # pragma: no cover - the console script
     """The ``afford`` console script: the app, with a Ctrl-C that arrives before a command's own
     handler (while arguments are parsed) still a one-line exit 130."""

@@ -274,6 +274,10 @@ class FeatureLanguage:
     def names(self) -> tuple[str, ...]:
         return self.space.names
 
+    def row(self, snapshot: Any) -> Sequence[float]:
+        """The base features of one snapshot as the world computes them (no relations)."""
+        return self._row(snapshot)
+
     def featurize(self, snapshots: Sequence[Any]) -> np.ndarray:
         """Snapshots -> feature matrix of shape (n, space.dim), float64."""
         if len(snapshots) == 0:
