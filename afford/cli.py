@@ -96,8 +96,8 @@ MAX_WORKERS = 256
 
 #: Shipped configs used when an option is not given (names for afford.resources.config_path).
 DEFAULT_WORLD = "world/foraging"
-DEFAULT_EXPLORE_TASK = "tasks/explore"
-DEFAULT_TASK = "tasks/forage"
+DEFAULT_EXPLORE_TASK = "tasks/explore"  # a world's that names none (world-neutral)
+DEFAULT_TASK = "tasks/forage"  # the foraging world's (WorldKind.task)
 DEFAULT_GA = "conditions"
 DEFAULT_EXPERIMENT = "experiments/paper"
 
@@ -189,13 +189,17 @@ def _at_least(option: str, value: int | None, low: int, high: int | None = None)
         raise AffordError(f"{option}: expected an integer <= {high}, got {value}")
 
 
-def _config(path: Path | None, default: str) -> Path:
+def _config(path: Path | None, default: str | Path | None) -> Path:
     """A config option's file: the given file, else a shipped config of that name, else (no
-    option) the shipped default. A missing file is left to the loader's one-line error."""
+    option) the default: a shipped name or a file (a world's own task; None: the world ships
+    none). A missing file is left to the loader's one-line error."""
     from afford.resources import config_path, is_shipped
 
     if path is None:
-        return config_path(default)
+        if default is None:
+            raise AffordError("--task: this world ships no task of its own (WorldKind.task); "
+                              "give a task file")
+        return default if isinstance(default, Path) else config_path(default)
     if not path.exists() and is_shipped(str(path)):
         return config_path(str(path))
     return path
@@ -252,8 +256,8 @@ def simulate(
     world: WorldOpt = None,
     task: Annotated[Path | None, typer.Option(
         "--task", metavar="PATH",
-        help=f"task config: episode rules (default: the world's exploration task, e.g. "
-             f"shipped {DEFAULT_EXPLORE_TASK})")] = None,
+        help=f"task config: episode rules (default: the world's exploration task, else the "
+             f"world-neutral shipped {DEFAULT_EXPLORE_TASK})")] = None,
     experiences: Annotated[int, typer.Option(
         metavar="N", help=f"number of experiences to log, 1..{MAX_LOG_EXPERIENCES}")] = 1000,
     seed: SeedOpt = 0,
@@ -327,7 +331,8 @@ def learn_conditions(
 def train_policy(
     world: WorldOpt = None,
     task: Annotated[Path | None, typer.Option(
-        "--task", metavar="PATH", help=f"task config (default: shipped {DEFAULT_TASK})")] = None,
+        "--task", metavar="PATH",
+        help=f"task config (default: the world's own task; foraging: {DEFAULT_TASK})")] = None,
     conditions: Annotated[Path | None, typer.Option(
         metavar="FILE", help="conditions.yaml of learn-conditions (needed for 'acquired')")] = None,
     representation: Annotated[str, typer.Option(
@@ -350,11 +355,11 @@ def train_policy(
     _at_least("--experiences", experiences, 1, MAX_TASK_EXPERIENCES)
     _at_least("--seed", seed, 0, MAX_SEED)
     _warnings_to_console()
-    from afford.tasks import load_task
+    from afford.tasks import load_task, world_task
     from afford.worlds import kind_of, load_world_config
 
     world_cfg = load_world_config(_config(world, DEFAULT_WORLD))
-    task_cfg = load_task(_config(task, DEFAULT_TASK), kind_of(world_cfg))
+    task_cfg = load_task(_config(task, world_task(world_cfg)), kind_of(world_cfg))
     if learner is not None:
         from afford.tasks import with_learner
 
@@ -538,7 +543,7 @@ def plan(
     world: WorldOpt = None,
     task: Annotated[Path | None, typer.Option(
         "--task", metavar="PATH", help=f"task config: rewards and evaluation layouts "
-                                       f"(default: shipped {DEFAULT_TASK})")] = None,
+                                       f"(default: the world's own; foraging: {DEFAULT_TASK})")] = None,
     goal: GoalOpt = None,
     episodes: Annotated[int | None, typer.Option(
         metavar="N", help="evaluation episodes, 1..10000 (default: the task's)")] = None,
@@ -551,11 +556,11 @@ def plan(
     _at_least("--episodes", episodes, 1, 10_000)
     run_dir = _run_dir(out, force, "plan")
     _warnings_to_console()
-    from afford.tasks import load_task
+    from afford.tasks import load_task, world_task
     from afford.worlds import kind_of, load_world_config
 
     world_cfg = load_world_config(_config(world, DEFAULT_WORLD))
-    task_cfg = load_task(_config(task, DEFAULT_TASK), kind_of(world_cfg))
+    task_cfg = load_task(_config(task, world_task(world_cfg)), kind_of(world_cfg))
     from afford.planning.plan import run_plan
 
     run_plan(run, world_cfg, task_cfg, run_dir, goal=goal, episodes=episodes, force=force,

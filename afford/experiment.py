@@ -95,8 +95,8 @@ class ExplorationConfig(StrictModel):
     seed: int = Field(0, ge=0, le=MAX_SEED,
                       description="seed of layouts and the random policy; [0, 2^63 - 1]")
     policy: Literal["random", "expert"] = "random"
-    task: Path = Field(default_factory=lambda: config_path("tasks/explore"),
-                       description="the exploration task (episode rules of exploration runs)")
+    task: Path | None = Field(None, description="the exploration task (episode rules of "
+                                                "exploration runs); null: the world's own")
 
 
 class Figure1Config(StrictModel):
@@ -219,6 +219,11 @@ def load_experiment(path: Path | str) -> ExperimentConfig:
     cfg.world = res(cfg.world)
     cfg.conditions = res(cfg.conditions)
     cfg.figure1.world = res(cfg.figure1.world)
+    if cfg.exploration.task is None:
+        from afford.tasks import world_task
+        from afford.worlds import load_world_config
+
+        cfg.exploration.task = world_task(load_world_config(cfg.world), "explore")
     cfg.exploration.task = res(cfg.exploration.task)
     cfg.tasks = [res(t) for t in cfg.tasks]
     check_referenced(cfg, str(path))

@@ -1,7 +1,7 @@
 """``afford simulate``: run exploration episodes in a world and log every experience to MCAP.
 
 The episodes are the engine's (:mod:`afford.episode`) under an exploration task (default: the
-world's own, ``WorldKind.exploration_task``, else ``configs/tasks/explore.yaml``;
+world's own, ``WorldKind.exploration_task``, else the world-neutral ``configs/tasks/explore.yaml``;
 :func:`exploration_task`); the policy picks skills uniformly at random, or is the world's
 scripted expert. Every experience, trajectory and episode event goes to
 ``RUN/experiences.mcap``; ``RUN/config.yaml`` holds the resolved world, task and settings.
@@ -40,17 +40,17 @@ from afford.runs import (
     staged_run_dir,
     stream_rng,
 )
-from afford.tasks import TaskConfig, check_task
+from afford.tasks import TaskConfig, check_task, world_task
 from afford.worlds import kind_of
 
 POLICIES = ("random", "expert")
-#: The exploration task of a world that names none (a name for afford.resources.config_path).
-DEFAULT_EXPLORE_TASK = "tasks/explore"
 
 
-def exploration_task(world_cfg: Any) -> str:
-    """The shipped exploration task ``simulate`` runs in this world when no task is given."""
-    return kind_of(world_cfg).exploration_task or DEFAULT_EXPLORE_TASK
+def exploration_task(world_cfg: Any) -> Path:
+    """The exploration task file ``simulate`` runs in this world when no task is given."""
+    path = world_task(world_cfg, "explore")
+    assert path is not None  # the world-neutral one at worst
+    return path
 
 
 class RandomPolicy:

@@ -30,7 +30,7 @@ from typing import Any
 from pydantic import ConfigDict, Field, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
-from afford.config import StrictModel, key_error, load_config
+from afford.config import StrictModel, key_error, load_config, load_yaml, validate
 from afford.errors import ConfigError
 from afford.policy.config import LearningConfig
 from afford.types import JSONDict
@@ -101,21 +101,21 @@ class ObjectFilter(StrictModel):
             if key not in properties and key.endswith(("_min", "_max")):
                 prop, bound = key[:-4], True
             if prop not in properties:
-                raise ConfigError(f"{where}.{key}: unknown object property; expected one of "
+                raise ConfigError(f"{where}.{key}': unknown object property; expected one of "
                                   f"{_filter_keys(properties)}")
             allowed = properties[prop]
             if bound or allowed is None:
                 if allowed is not None:
-                    raise ConfigError(f"{where}.{key}: '{prop}' is categorical; expected "
+                    raise ConfigError(f"{where}.{key}': '{prop}' is categorical; expected "
                                       f"'{prop}: <one of {', '.join(allowed)}>'")
                 if isinstance(want, bool) or not isinstance(want, int | float) \
                         or not math.isfinite(want) or (bound and want < 0 and prop == "size"):
-                    raise ConfigError(f"{where}.{key}: expected a finite number, got {want!r}")
+                    raise ConfigError(f"{where}.{key}': expected a finite number, got {want!r}")
                 if not bound:
-                    raise ConfigError(f"{where}.{key}: '{prop}' is numeric; expected "
+                    raise ConfigError(f"{where}.{key}': '{prop}' is numeric; expected "
                                       f"'{prop}_min' / '{prop}_max'")
             elif want not in allowed:
-                raise ConfigError(f"{where}.{key}: expected one of {list(allowed)}, got {want!r}")
+                raise ConfigError(f"{where}.{key}': expected one of {list(allowed)}, got {want!r}")
 
 
 def _filter_keys(properties: Mapping[str, tuple[str, ...] | None]) -> list[str]:
@@ -199,11 +199,53 @@ class TaskConfig(StrictModel):
 #: Kept for readers of older code: a task file is a TaskConfig.
 TrainConfig = TaskConfig
 FORAGE = TaskConfig()
+#: The world-neutral exploration task (rewards on ``action`` only), for a world naming none.
+NEUTRAL_EXPLORE = "tasks/explore"
+
+
+def world_task(world_cfg: Any, which: str = "task") -> Path | None:
+    """The file of a world's own task: ``which="task"`` the task train-policy runs when none is
+    given (None: the world ships none), ``"explore"`` its exploration task (the world-neutral
+    ``tasks/explore`` when it names none). See ``WorldKind.task`` / ``exploration_task``."""
+    import os
+
+    from afford.resources import config_path
+    from afford.worlds import kind_of
+
+    kind = kind_of(world_cfg)
+    ref = kind.exploration_task if which == "explore" else kind.task
+    if callable(ref):
+        ref = ref(world_cfg)
+    if ref is None:
+        return config_path(NEUTRAL_EXPLORE) if which == "explore" else None
+    if isinstance(ref, str):
+        return config_path(ref)
+    return Path(os.fspath(ref))
+
+
+#: Keys whose unset value is the forage task's (a world's task should say them): key -> what
+#: it then is. Still accepted, with a one-line :class:`FutureWarning` each.
+FORAGE_DEFAULTS: dict[str, str] = {
+    "name": "name: forage",
+    "rewards": "rewards: [{event: picked, reward: 1.0}]",
+    "terminate_when": "terminate_when: {} (any held object ends the episode)",
+}
 
 
 def load_task(path: Path | str, world_kind: Any = None) -> TaskConfig:
-    """Load a task YAML; with ``world_kind``, also check its filters against that world."""
-    task = load_config(TaskConfig, path)
+    """Load a task YAML; with ``world_kind``, also check its events, skills and filters against
+    that world. A key of :data:`FORAGE_DEFAULTS` left unset still takes forage's value, with a
+    one-line warning (a task file of the earlier schema keeps working)."""
+    import warnings
+
+    data = load_yaml(path)
+    task = validate(TaskConfig, data, str(path))
+    if isinstance(data, dict):
+        for key, value in FORAGE_DEFAULTS.items():
+            if key not in data:
+                warnings.warn(f"{path}: key '{key}' is unset and takes the forage task's "
+                              f"'{value}'; write it out (an unset '{key}' is deprecated)",
+                              FutureWarning, stacklevel=2)
     if world_kind is not None:
         check_task(task, world_kind, str(path))
     return task

@@ -20,7 +20,7 @@ Usage::
                                [--lcs-seeds 1] [--lcs-bits 2 3]
 
 Without ``--log`` the experiences are simulated once (``afford.simulate`` under the exploration
-task ``configs/tasks/explore.yaml``) into ``runs/bench_conditions_<world>/`` and reused on later
+task ``configs/tasks/forage-explore.yaml``) into ``runs/bench_conditions_<world>/`` and reused on later
 runs. scikit-learn is imported here only.
 """
 
@@ -52,7 +52,7 @@ from afford.logs import read_log  # noqa: E402
 from afford.types import Experience  # noqa: E402
 from afford.worlds import kind_of, load_world_config  # noqa: E402
 
-EXPLORE = ROOT / "configs" / "tasks" / "explore.yaml"
+EXPLORE = ROOT / "configs" / "tasks" / "forage-explore.yaml"
 
 
 def experiences_for(world: Path, world_cfg: Any, n: int, seed: int, log: Path | None,

@@ -5,7 +5,7 @@ Run: python bench/explorers.py [--seeds 16] [--first-seed 0] [--experiences 500]
      python bench/explorers.py --cost --variants rmax,shipped --reps acquired,discretized:100
 
 Learns the conditions exactly as ``afford experiment`` does (``configs/experiments/paper.yaml``:
-exploration seed 0, random policy, ``tasks/explore``, ``configs/conditions.yaml``) from a
+exploration seed 0, random policy, ``tasks/forage-explore``, ``configs/conditions.yaml``) from a
 2000-experience log (goto.ind learned as ``distance(x) <= 281.6``) and from a 5000-experience
 log (goto.ind learned as Table 1's ``visible(x)``), then trains every (variant, labelling,
 representation, seed) in process through :func:`afford.train_policy.run_train_policy` with the

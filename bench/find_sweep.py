@@ -69,7 +69,7 @@ def small_after_large(cfg: Any, episodes: int) -> dict[int, tuple[int, int]]:
     """{k: (finds, of which ended small)} for the k-th find from a far large object (5 = 5+)."""
     kind = kind_of(cfg)
     world = kind.make(cfg)
-    task = load_task(ROOT / "configs" / "tasks" / "explore.yaml", kind)
+    task = load_task(ROOT / "configs" / "tasks" / "forage-explore.yaml", kind)
     policy = RandomPolicy(kind.skills, stream_rng(3, POLICY_STREAM))
     g = cfg.gripper
     tally: dict[int, list[int]] = defaultdict(lambda: [0, 0])

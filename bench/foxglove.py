@@ -29,7 +29,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5,
                     help="runs of each, interleaved; the fastest of each is reported (noise)")
     ap.add_argument("--world", type=Path, default=ROOT / "configs" / "world" / "foraging.yaml")
-    ap.add_argument("--task", type=Path, default=ROOT / "configs" / "tasks" / "explore.yaml",
+    ap.add_argument("--task", type=Path, default=ROOT / "configs" / "tasks" / "forage-explore.yaml",
                     help="exploration task (Minigrid: configs/tasks/minigrid-explore.yaml)")
     args = ap.parse_args()
     cfg = load_world_config(args.world)

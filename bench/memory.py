@@ -1,6 +1,6 @@
 """Benchmark peak memory (RSS) of ``afford learn-conditions`` and ``afford replay`` as logs grow.
 
-For each size N: a random-policy foraging log (shipped ``world/foraging``, ``tasks/explore``,
+For each size N: a random-policy foraging log (shipped ``world/foraging``, ``tasks/forage-explore``,
 seed 0) is made with ``afford simulate --experiences N`` (or reused from ``--keep DIR``; about
 1,500 experiences/s, so 1M takes about 11 minutes), then ``afford learn-conditions`` and
 ``afford replay`` each run on it in a child process. Peak RSS is the child's own

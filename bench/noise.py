@@ -52,7 +52,7 @@ from afford.types import Experience  # noqa: E402
 from afford.worlds import kind_of, load_world_config  # noqa: E402
 
 WORLD = ROOT / "configs" / "world" / "foraging.yaml"
-EXPLORE = ROOT / "configs" / "tasks" / "explore.yaml"
+EXPLORE = ROOT / "configs" / "tasks" / "forage-explore.yaml"
 LIMITS = {"distance": 500.0, "size": 250.0}  # gripper.reach, gripper.max_size
 PICK_FEATURES = {"visible", "holding", "size", "distance"}  # what pick's outcome depends on
 

@@ -1,6 +1,6 @@
 """Benchmark ``afford replay``: seconds to replay 1,000 and 10,000 experiences, recording size.
 
-Generates random-policy foraging logs (shipped ``world/foraging`` and ``tasks/explore``) with
+Generates random-policy foraging logs (shipped ``world/foraging`` and ``tasks/forage-explore``) with
 :func:`afford.simulate.run_simulate` in a temporary folder (or reuses ``--keep DIR``), replays
 each one with :func:`afford.replay.run_replay` and prints one table row per size: the replay's
 total seconds and, of those, the seconds spent building the pure timeline (the rest reads the
@@ -28,7 +28,7 @@ CONFIG_DIR = config_dir()
 
 def bench(sizes: list[int], root: Path, console: Console) -> Table:
     cfg = load_world_config(CONFIG_DIR / "world" / "foraging.yaml")
-    task = load_task(CONFIG_DIR / "tasks" / "explore.yaml", kind_of(cfg))
+    task = load_task(CONFIG_DIR / "tasks" / "forage-explore.yaml", kind_of(cfg))
     table = Table(title="afford replay")
     for col in ("experiences", "episodes", "simulate s", "replay s", "timeline s", "exp/s",
                 "rrd KiB", "bytes/exp", "log KiB"):

@@ -24,7 +24,7 @@ Times are CPU seconds of this process (``time.process_time``): on a shared machi
 mostly measures the other processes. Each figure is the fastest of ``--repeat`` interleaved runs.
 Peak traced memory at 1,000 and 10,000 experiences should be flat in N. The runs are
 ``afford simulate``'s defaults: configs/world/foraging.yaml, the exploration task
-configs/tasks/explore.yaml and the random policy.
+configs/tasks/forage-explore.yaml and the random policy.
 """
 
 from __future__ import annotations
@@ -193,7 +193,7 @@ def main() -> None:
                     help="also split a tick-drive experience's CPU time into its parts")
     args = ap.parse_args()
     cfg = load_world_config(ROOT / "configs" / "world" / "foraging.yaml")
-    task = load_task(ROOT / "configs" / "tasks" / "explore.yaml", kind_of(cfg))
+    task = load_task(ROOT / "configs" / "tasks" / "forage-explore.yaml", kind_of(cfg))
     drives = {d: with_drive(cfg, d) for d in ("per_step", "tick")}
     n = args.experiences
     with tempfile.TemporaryDirectory() as d:

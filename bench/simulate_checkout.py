@@ -31,7 +31,7 @@ N = 2000
 def main() -> None:
     cfg = load_world_config(ROOT / "configs" / "world" / "foraging.yaml")
     kind = kind_of(cfg)
-    task = load_task(ROOT / "configs" / "tasks" / "explore.yaml", kind)
+    task = load_task(ROOT / "configs" / "tasks" / "forage-explore.yaml", kind)
 
     def alone() -> float:
         world = kind.make(cfg)

@@ -18,7 +18,7 @@ Run: python bench/train_policy.py [--quick] [--seeds N] [--workers W]
     table gives the median over seeds that reached it and how many did.
 
 The acquired runs need learned conditions: made here from 2,000 random-policy experiences on
-configs/world/foraging.yaml under configs/tasks/explore.yaml (afford simulate defaults), with
+configs/world/foraging.yaml under configs/tasks/forage-explore.yaml (afford simulate defaults), with
 configs/conditions.yaml (afford learn-conditions defaults).
 """
 
@@ -47,7 +47,7 @@ from afford.worlds import load_world_config
 
 ROOT = Path(__file__).resolve().parent.parent
 WORLD = ROOT / "configs" / "world" / "foraging.yaml"
-EXPLORE = ROOT / "configs" / "tasks" / "explore.yaml"
+EXPLORE = ROOT / "configs" / "tasks" / "forage-explore.yaml"
 TASK = ROOT / "configs" / "tasks" / "forage.yaml"
 REPRESENTATIONS = ("acquired", "expert", "discretized:1", "discretized:10", "discretized:50",
                    "discretized:100")

@@ -14,7 +14,7 @@ from afford.worlds.foraging.config import ForagingConfig, load_world
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
 #: The exploration task of ``afford simulate`` (episode rules of exploration runs).
-EXPLORE: TaskConfig = load_task(CONFIGS / "tasks" / "explore.yaml")
+EXPLORE: TaskConfig = load_task(CONFIGS / "tasks" / "forage-explore.yaml")
 
 
 @pytest.fixture(scope="session")

@@ -242,7 +242,7 @@ def _experiments(base: Path) -> None:
             "name": stem, "world": str(configs / "world" / "foraging.yaml"),
             "conditions": str(configs / "conditions.yaml"),
             "exploration": {"experiences": 60, "seed": 0, "task": str(configs / "tasks" /
-                                                                       "explore.yaml")},
+                                                                       "forage-explore.yaml")},
             "figure1": {"enabled": False}, "tasks": files, "reference": {},
             "representations": ["expert"], "seeds": 1}))
 

@@ -415,7 +415,7 @@ def test_a_failed_experiment_job_leaves_no_finished_looking_folder(
 
     monkeypatch.setattr(afford.simulate, "run_episode", boom)
     job = Job("simulate", "exploration", str(tmp_path / "jobs" / "exploration"), {
-        "world": str(config_path("world/foraging")), "task": str(config_path("tasks/explore")),
+        "world": str(config_path("world/foraging")), "task": str(config_path("tasks/forage-explore")),
         "policy": "random", "seed": 0, "experiences": 10})
     res = run_job(job)
     assert not res.ok and "boom" in res.error

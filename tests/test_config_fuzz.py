@@ -249,7 +249,7 @@ def known_cases() -> list[Case]:
     folder name. Each must be a one-line error."""
     task_names = ("../../../../X", "/tmp/afford-abs-task", "a/b", "", ".", "..")
     edits: list[tuple[str, str, dict[str, object]]] = [
-        ("tasks/explore.yaml", "start_holding", {"start_holding": "false"}),
+        ("tasks/forage-explore.yaml", "start_holding", {"start_holding": "false"}),
         ("tasks/forage.yaml", "learning.split.enabled", {"learning.split.enabled": "false"}),
         ("tasks/forage-red.yaml", "learning.split.grow", {"learning.split.grow": "no"}),
         ("conditions.yaml", "prune_rules", {"prune_rules": "false"}),
@@ -311,7 +311,7 @@ def make_log(root: Path) -> Path:
 
     run = root / "log"
     run_simulate(load_world_config(CONFIGS / "world" / "foraging.yaml"),
-                 load_task(CONFIGS / "tasks" / "explore.yaml"), run, experiences=40, seed=1,
+                 load_task(CONFIGS / "tasks" / "forage-explore.yaml"), run, experiences=40, seed=1,
                  progress=False)
     return run
 

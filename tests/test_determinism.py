@@ -31,7 +31,7 @@ from afford.worlds.foraging import KIND
 
 root, out = Path(sys.argv[1]), Path(sys.argv[2])
 world = load_world(root / "configs" / "world" / "foraging.yaml")
-run_simulate(world, load_task(root / "configs" / "tasks" / "explore.yaml"), out / "sim",
+run_simulate(world, load_task(root / "configs" / "tasks" / "forage-explore.yaml"), out / "sim",
              experiences=300, seed=5, progress=False)
 conds = learn_conditions(read_log(out / "sim").experiences,
                          ConditionsConfig(ga=GAConfig(population=20, generations=20, patience=6)),

@@ -266,7 +266,7 @@ run_simulate(load_world(sys.argv[1]), load_task(sys.argv[3]), Path(sys.argv[2]),
 def test_killed_run_salvages_foxglove_channels(tmp_path: Path) -> None:
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-c", KILL, str(CONFIGS / "world" / "foraging.yaml"),
-                             str(out), str(CONFIGS / "tasks" / "explore.yaml")])
+                             str(out), str(CONFIGS / "tasks" / "forage-explore.yaml")])
     deadline = time.monotonic() + 120
     log: Path | None = None
     while time.monotonic() < deadline:

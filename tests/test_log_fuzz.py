@@ -74,7 +74,7 @@ def make_base(root: Path) -> Base:
 
     run = root / "base"
     run_simulate(load_world(ROOT / "configs" / "world" / "foraging.yaml"),
-                 load_task(ROOT / "configs" / "tasks" / "explore.yaml"), run, experiences=500,
+                 load_task(ROOT / "configs" / "tasks" / "forage-explore.yaml"), run, experiences=500,
                  seed=2, progress=False)
     path = run / "experiences.mcap"
     data = path.read_bytes()
@@ -586,7 +586,7 @@ def test_repeated_signals_at_random_moments(tmp_path: Path) -> None:
     trajectory has its experience, exit 130 / 143, never a traceback (30 runs)."""
     rng = random.Random(5)
     cfg = ROOT / "configs" / "world" / "foraging.yaml"
-    task = ROOT / "configs" / "tasks" / "explore.yaml"
+    task = ROOT / "configs" / "tasks" / "forage-explore.yaml"
     results: Counter[str] = Counter()
     for i in range(30):
         sig = (signal.SIGINT, signal.SIGTERM)[i % 2]

@@ -142,7 +142,7 @@ def _run_and_kill(tmp_path: Path, sig: int, script: str = KILL_SCRIPT, size: int
                   wait: float = 1.5, args: tuple[str, ...] = ()) -> tuple[Path, int]:
     out = tmp_path / f"killed{sig}"
     cfg = CONFIGS / "world" / "foraging.yaml"
-    task = CONFIGS / "tasks" / "explore.yaml"
+    task = CONFIGS / "tasks" / "forage-explore.yaml"
     proc = subprocess.Popen([sys.executable, "-c", script, str(cfg), str(out), str(task), *args],
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60

@@ -517,10 +517,15 @@ def test_max_steps_is_a_world_truncation_and_steps_are_counted() -> None:
 
 
 def test_simulate_defaults_to_the_worlds_exploration_task() -> None:
+    from afford.resources import config_path
     from afford.simulate import exploration_task
+    from afford.tasks import world_task
 
     cfg = load_world_config(CONFIGS / "world" / "minigrid-doorkey.yaml")
-    assert exploration_task(cfg) == "tasks/minigrid-explore"
+    assert exploration_task(cfg) == config_path("tasks/minigrid-explore")
+    assert world_task(cfg) == config_path("tasks/minigrid-doorkey")
+    fetch = load_world_config(CONFIGS / "world" / "minigrid-fetch.yaml")
+    assert world_task(fetch) == config_path("tasks/minigrid-fetch")
 
 
 def test_cli_simulate_without_task_runs_the_worlds_exploration_task(tmp_path: Path) -> None:

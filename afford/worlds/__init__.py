@@ -75,7 +75,7 @@ def validate_world_config(data: Any, source: str) -> Any:
     if "episode" in data:
         raise ConfigError(f"{source}: key 'episode': episode rules are the task's now "
                           f"(max_actions, start_holding in a task file such as "
-                          f"configs/tasks/explore.yaml); remove the key")
+                          f"configs/tasks/forage-explore.yaml); remove the key")
     return validate(kind.config, data, source)
 
 

@@ -19,6 +19,7 @@ particular world.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
@@ -120,6 +121,11 @@ class World(Protocol):
         """The episode's scene as plain data (logged at episode start, drawn by replay)."""
 
 
+#: Where a world's task is: a shipped config name (``"tasks/minigrid-explore"``), a task file (a
+#: path, e.g. package data beside the world's module: ``Path(__file__).with_name("x.yaml")``),
+#: or a function of the world config giving one of those (or None).
+TaskRef = str | os.PathLike[str] | Callable[[Any], "str | os.PathLike[str] | None"] | None
+
 #: Builds a comparison representation of a world from the representation's argument
 #: (``discretized:10`` -> ``"10"``, ``expert`` -> None) and the world config.
 RepresentationFactory = Callable[[str | None, Any], "Representation"]
@@ -163,9 +169,12 @@ class WorldKind:
     observation: Observation | None = None
     drawing: Drawing | None = None  # for replay
     description: str = ""
-    #: the shipped exploration task ``afford simulate`` runs when no ``--task`` is given
-    #: (a name for :func:`afford.resources.config_path`); None: the generic ``tasks/explore``
-    exploration_task: str | None = None
+    #: the exploration task ``afford simulate`` (and an experiment's exploration) runs when no
+    #: task is given (a :data:`TaskRef`); None: the world-neutral ``tasks/explore``
+    exploration_task: TaskRef = None
+    #: the task ``train-policy``, ``plan`` and :class:`afford.envs.SkillEnv` run when no task is
+    #: given (a :data:`TaskRef`); None: the world ships none, and they need one
+    task: TaskRef = None
 
     def check_skills(self, skills: Sequence[str]) -> None:
         if tuple(skills) != self.skills:

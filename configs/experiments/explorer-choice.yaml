@@ -13,7 +13,7 @@ exploration:                         # the `afford simulate` run the conditions 
   experiences: 2000                  # experiences to log
   seed: 0                            # seed of the layouts and of the random policy
   policy: random                     # random | expert
-  task: ../tasks/explore.yaml        # episode rules of exploration
+  task: ../tasks/forage-explore.yaml # episode rules of exploration
 
 figure1:                             # Figure 1 is the paper experiment's
   enabled: false                     # no sparse run here

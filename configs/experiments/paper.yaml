@@ -12,7 +12,7 @@ exploration:                         # the `afford simulate` run the conditions 
   experiences: 2000                  # experiences to log; 2000 gives every condition >= 300 examples
   seed: 0                            # seed of the layouts and of the random policy
   policy: random                     # random | expert; the paper explores without a task: random
-  task: ../tasks/explore.yaml        # episode rules of exploration (30 actions, 25% start holding); also used by figure1's run
+  task: ../tasks/forage-explore.yaml # episode rules of exploration (30 actions, 25% start holding); also used by figure1's run
 
 figure1:                             # Figure 1: find predictor convergence in a world where find can fail
   enabled: true                      # false skips the sparse run and Figure 1

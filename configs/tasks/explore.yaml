@@ -1,14 +1,12 @@
-# Exploration for `afford simulate` (paper 3.1: the agent acts to learn what its skills do, not
-# to solve a task). A task like any other, so that every episode rule lives in a task file:
-# long episodes that go on after a pick, and a quarter of them starting with an object held so
-# that pick and drop while holding are explored too. Mirrors afford.tasks.TaskConfig.
+# World-neutral exploration for `afford simulate` (paper 3.1: the agent acts to learn what its
+# skills do, not to solve a task): what a world that ships no exploration task of its own runs
+# (WorldKind.exploration_task; the foraging world's is tasks/forage-explore, Minigrid's
+# tasks/minigrid-explore). Nothing in it names a world's events or object properties, so it fits
+# every world. Mirrors afford.tasks.TaskConfig.
 name: explore                  # label written into run folders
 
-rewards:                       # logged with each experience; exploration ignores them
-  - event: picked              # picked | dropped | action | world (see afford.tasks)
-    reward: 1.0                # the forage reward, so exploration logs show what forage would pay
-
-terminate_when: null           # exploration keeps going after a pick (null: never terminate on holding)
-max_actions: 30                # actions per exploration episode before it is truncated
-start_holding: 0.25            # probability that an episode starts with an object already held (paper silent; so that pick/drop while holding are explored)
+rewards: []                    # exploration logs no reward (a world's own exploration task may: event action | world)
+terminate_when: null           # never end on holding; the episode ends when the world ends it, or at max_actions
+max_actions: 30                # skill executions per exploration episode before truncation
+start_holding: false           # every world can start empty-handed (a probability needs a world that can start holding)
 gamma: 0.9                     # unused by simulate; kept so that the file is a complete task

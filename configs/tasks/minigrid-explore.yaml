@@ -1,5 +1,5 @@
 # Exploration in a Minigrid world for `afford simulate` (paper 3.1): random skills, long
-# episodes. Like configs/tasks/explore.yaml but never starting with an object held (Minigrid's
+# episodes. Like configs/tasks/forage-explore.yaml but never starting with an object held (Minigrid's
 # reset is always empty-handed; the minigrid world rejects start_holding). Mirrors
 # afford.tasks.TaskConfig.
 name: minigrid-explore         # label written into run folders

@@ -1,7 +1,7 @@
 # The paper's foraging world (section 4): enough objects, and a camera that sees the whole arena,
 # so that `find` always succeeds; object sizes spread around the 250 mm grip limit so that both
 # large (unpickable) and small objects are common. Units: mm, rad, s. Mirrors afford.worlds.foraging.config.ForagingConfig; episode rules
-# (length, start holding) are the task's: configs/tasks/explore.yaml.
+# (length, start holding) are the task's: configs/tasks/forage-explore.yaml.
 kind: foraging                 # world kind (afford.worlds registry)
 name: foraging                 # label written into run folders and logs
 

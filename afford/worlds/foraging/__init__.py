@@ -63,6 +63,8 @@ KIND = WorldKind(
     observation=OBSERVATION,
     drawing=_drawing(),
     description="the paper's pymunk foraging arena (find, goto, pick, drop)",
+    exploration_task="tasks/forage-explore",
+    task="tasks/forage",
 )
 
 __all__ = ["KIND", "ForagingWorld", "ForagingConfig"]

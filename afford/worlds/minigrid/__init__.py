@@ -31,6 +31,15 @@ from afford.worlds.minigrid.types import (
 )
 from afford.worlds.minigrid.world import MinigridWorld
 
+
+def default_task(cfg: MinigridConfig) -> str | None:
+    """The shipped task of a Minigrid environment family (DoorKey, Fetch), None for others."""
+    for family, task in (("-DoorKey-", "tasks/minigrid-doorkey"), ("-Fetch-", "tasks/minigrid-fetch")):
+        if family in cfg.env:
+            return task
+    return None
+
+
 KIND = WorldKind(
     name="minigrid",
     config=MinigridConfig,
@@ -47,6 +56,7 @@ KIND = WorldKind(
     drawing=DRAWING,
     description="Farama Minigrid environments (find, goto, pick, drop, toggle, explore)",
     exploration_task="tasks/minigrid-explore",
+    task=default_task,
 )
 
 __all__ = ["KIND", "MinigridConfig", "MinigridWorld"]
