@@ -6,7 +6,7 @@ Issue 23: a private-API shortcut stays only where this kind of bench shows >= 20
 whole command. The world once stepped its space with its own ``chipmunk.step`` (``cpSpaceStep``
 called through pymunk's private cffi binding, skipping ``Space.step``'s bookkeeping); it now
 calls ``space.step(dt)``. This bench times ``afford simulate``'s run (configs/world/foraging.yaml,
-configs/tasks/explore.yaml, the random policy, seed 0) both ways, interleaved, in CPU seconds
+configs/tasks/forage-explore.yaml, the random policy, seed 0) both ways, interleaved, in CPU seconds
 of this process (``time.process_time``: wall time on a shared machine mostly measures the other
 processes), and prints the sha256 of each way's ``experiences.mcap``: the physics is the same
 C call, so the logs must be the same bytes.
@@ -59,7 +59,7 @@ def _run(step: Callable[[pymunk.Space, float, int], None], out: Path, n: int) ->
     from afford.worlds.foraging import chipmunk
 
     cfg = load_world_config(ROOT / "configs" / "world" / "foraging.yaml")
-    task = load_task(ROOT / "configs" / "tasks" / "explore.yaml", kind_of(cfg))
+    task = load_task(ROOT / "configs" / "tasks" / "forage-explore.yaml", kind_of(cfg))
     saved = chipmunk.step
     chipmunk.step = step  # type: ignore[assignment]
     try:
