@@ -123,9 +123,10 @@ def test_module_sizes() -> None:
 
 
 # -- import direction (issue 23): stages -> library -> worlds' interface, never back ------------
-#: Modules below the worlds: shared types, errors, bounds, config validation, seeding, statistics.
+#: Modules below the worlds: shared types, errors, bounds, config validation, seeding, statistics,
+#: strict JSON (imports nothing of afford; the world checker's round trip uses it).
 FOUNDATION = ("afford.types", "afford.errors", "afford.constants", "afford.config",
-              "afford.seeds", "afford.stats", "afford.resources")
+              "afford.seeds", "afford.stats", "afford.resources", "afford.logs.strictjson")
 #: The worlds' interface and the worlds behind it; a world declares its feature language with
 #: afford.conditions.features, so that module belongs here too.
 WORLDS = ("afford.worlds", "afford.conditions.features")
