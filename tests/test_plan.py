@@ -69,3 +69,22 @@ def test_run_plan_logs_episodes_and_succeeds_on_forage(explore_run: Path, foragi
     assert (out / "experiences.mcap").read_bytes() == \
         (tmp_path / "again" / "experiences.mcap").read_bytes()
     assert [e.actions for e in again.episodes] == [e.actions for e in result.episodes]
+
+
+def test_planner_reuses_the_rest_of_a_plan_and_drops_excluded_effects(explore_run: Path) -> None:
+    _, _, export = load_export(explore_run, None, "all-outcomes")
+    planner = Planner(export)
+    try:
+        start = "11000011"  # nothing in view
+        plan = planner.plan(start, False)
+        assert plan is not None and len(plan) >= 2
+        # the state the domain predicts after the first step has the rest of the plan, uncalled
+        after = export.effects[(plan[0], start)][0]
+        assert planner.plan(after, False) == plan[1:]
+        assert planner.calls == 1
+        # without the first step's effect from the start, the planner does not count on it
+        other = planner.plan(start, False, frozenset({(plan[0], start)}))
+        assert planner.calls == 2
+        assert other is None or other[0] != plan[0]
+    finally:
+        planner.close()

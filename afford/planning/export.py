@@ -307,26 +307,37 @@ def run_export_pddl(run_path: Path | str, out: Path | None = None, goal: str | N
     return out
 
 
-def grounded(export: Export, exclude: frozenset[tuple[str, str]] = frozenset()
-             ) -> tuple[Any, dict[str, tuple[str, str]]]:
-    """The export's effects as plain STRIPS operators (with negative preconditions), one per
-    (operator, source state): precondition the source state's full description, effect its
-    changes. The same transitions as the conditional effects, for ``afford plan``: Fast
-    Downward's translator multiplies out many conditional effects on one operator (measured:
-    more than 7 minutes on Minigrid's all-outcomes domain, 14 symbols and 98 source states,
-    without an answer), and grounded operators it reads at once. Returns the domain and
-    ``grounded operator -> (export operator, source atoms)``."""
-    pddl = _pddl()
-    base, R = pddl.logic.base, pddl.requirements.Requirements
-    vocab = export.vocabulary
-    preds = _predicates(vocab)
-    actions, back = [], {}
+def grounded_steps(export: Export, exclude: frozenset[tuple[str, str]] = frozenset()
+                   ) -> list[tuple[str, str, str, str, bool]]:
+    """The export's effects as (grounded operator name, export operator, source atoms,
+    destination atoms, rewarded), one per (operator, source state) not in ``exclude``, in the
+    one order :func:`grounded` and ``afford plan``'s planner both use."""
+    out = []
     for k, ((op, src), (dest, _)) in enumerate(sorted(export.effects.items())):
         if (op, src) in exclude:
             continue
         reward = any(o.mean_reward > 0 for d, o in
                      export.observed.table[(export.op_skill[op], src)].items() if d == dest)
-        name = f"{op}-s{k}"
+        out.append((f"{op}-s{k}", op, src, dest, reward))
+    return out
+
+
+def grounded(export: Export, exclude: frozenset[tuple[str, str]] = frozenset()
+             ) -> tuple[Any, dict[str, tuple[str, str]]]:
+    """The export's effects as plain STRIPS operators (with negative preconditions), one per
+    (operator, source state): precondition the source state's full description, effect its
+    changes (:func:`grounded_steps`). The same transitions as the conditional effects: Fast
+    Downward's translator multiplies out many conditional effects on one operator (measured:
+    more than 7 minutes on Minigrid's all-outcomes domain, 14 symbols and 98 source states,
+    without an answer), and grounded operators it reads at once. ``afford plan`` builds the
+    same operators as unified-planning objects (afford/planning/plan.py). Returns the domain
+    and ``grounded operator -> (export operator, source atoms)``."""
+    pddl = _pddl()
+    base, R = pddl.logic.base, pddl.requirements.Requirements
+    vocab = export.vocabulary
+    preds = _predicates(vocab)
+    actions, back = [], {}
+    for name, op, src, dest, reward in grounded_steps(export, exclude):
         back[name] = (op, src)
         actions.append(pddl.action.Action(
             name, [], precondition=_state(src, vocab, preds),

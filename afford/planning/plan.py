@@ -2,7 +2,8 @@
 
 The domain is :mod:`afford.planning.export`'s (the RUN's vocabulary and the transitions its log
 shows, all-outcomes determinization by default), grounded to one STRIPS operator per
-(operator, source state) (:func:`afford.planning.export.grounded`), handed to Fast Downward through unified-planning
+(operator, source state) (:func:`afford.planning.export.grounded_steps`, built as
+unified-planning objects), handed to Fast Downward through unified-planning
 (``up-fast-downward``; the optional extra ``planning``). Each episode of the task's fixed
 evaluation layouts (``evaluation.seed`` + i, as train-policy's evaluations) runs closed loop:
 
@@ -58,16 +59,47 @@ def _up() -> Any:
 
 
 class Planner:
-    """Fast Downward on the export's domain: the unified-planning problem is read once, its
-    initial state set per call."""
+    """Fast Downward on the export's grounded domain (:func:`afford.planning.export.grounded_steps`),
+    built once as unified-planning objects (fluents, one action per (operator, source state),
+    the goal): no PDDL text is parsed, which on Minigrid's domain took most of a run (about 14 s
+    per parse on the loaded machine, one per new set of excluded effects). A problem per set of
+    excluded effects shares those actions; each call sets its initial state."""
 
     def __init__(self, export: Export) -> None:
-        up = _up()
-        from unified_planning.io import PDDLReader
+        from afford.planning.export import grounded_steps
+        from afford.planning.symbols import pddl_name
 
+        up = _up()
         self.export = export
-        self._reader = PDDLReader
+        vocab = export.vocabulary
+        self._fluents = {s.pddl: up.Fluent(s.pddl) for s in vocab.symbols}
+        self._fluents[REWARD] = up.Fluent(REWARD)
+        self._steps = grounded_steps(export)
         self.back: dict[str, tuple[str, str]] = {}  # grounded operator -> (operator, atoms)
+        self._next: dict[tuple[str, str], tuple[str, bool]] = {}  # (op, atoms) -> (dest, reward)
+        self._actions: dict[str, Any] = {}
+        for name, op, src, dest, reward in self._steps:
+            self.back[name] = (op, src)
+            self._next[(op, src)] = (dest, reward)
+            act = up.InstantaneousAction(name)
+            for sym, c, d in zip(vocab.symbols, src, dest, strict=True):
+                f = self._fluents[sym.pddl]
+                act.add_precondition(f if c == "1" else up.Not(f))
+                if c != d:
+                    act.add_effect(f, d == "1")
+            if reward:
+                act.add_effect(self._fluents[REWARD], True)
+            self._actions[name] = act
+
+        def expr(g: Any) -> Any:
+            if g[0] == "atom":
+                return self._fluents[pddl_name(g[1])]
+            if g[0] == "not":
+                return up.Not(expr(g[1]))
+            parts = [expr(x) for x in g[1:]]
+            return up.And(*parts) if g[0] == "and" else up.Or(*parts)
+
+        self._goal = expr(export.goal)
         self.problems: dict[frozenset[tuple[str, str]], Any] = {}
         self.engine = up.OneshotPlanner(name=PLANNER)
         self.cache: dict[tuple[str, bool, frozenset[tuple[str, str]]], list[str] | None] = {}
@@ -78,19 +110,17 @@ class Planner:
         self.engine.__exit__(None, None, None)
 
     def _problem(self, exclude: frozenset[tuple[str, str]]) -> Any:
-        """The unified-planning problem of the grounded domain without ``exclude``'s effects
-        (:func:`afford.planning.export.grounded`)."""
+        """The unified-planning problem of the grounded domain without ``exclude``'s effects."""
         if exclude not in self.problems:
-            from afford.planning.export import _pddl, grounded, problem
-
-            domain, back = grounded(self.export, exclude)
-            self.back.update(back)
-            fmt = _pddl().formatter
-            start = "0" * len(self.export.vocabulary.symbols)
-            prob = problem(self.export, start, "start")
-            prob = _pddl().core.Problem("start", domain=domain, init=prob.init, goal=prob.goal)
-            self.problems[exclude] = self._reader().parse_problem_string(
-                fmt.domain_to_string(domain), fmt.problem_to_string(prob))
+            up = _up()
+            p = up.Problem("afford-grounded")
+            for f in self._fluents.values():
+                p.add_fluent(f, default_initial_value=False)
+            for name, op, src, _, _ in self._steps:
+                if (op, src) not in exclude:
+                    p.add_action(self._actions[name])
+            p.add_goal(self._goal)
+            self.problems[exclude] = p
         return self.problems[exclude]
 
     def _solve(self, p: Any) -> Any:
@@ -115,13 +145,11 @@ class Planner:
         if key in self.cache:
             hit = self.cache[key]
             return list(hit) if hit is not None else None
-        up = _up()
-        p = self._problem(exclude).clone()
-        fluents = {f.name: f for f in p.fluents}
+        p = self._problem(exclude)
         vocab = self.export.vocabulary
         for s, c in zip(vocab.symbols, atoms, strict=True):
-            p.set_initial_value(up.FluentExp(fluents[s.pddl]), c == "1")
-        p.set_initial_value(up.FluentExp(fluents[REWARD]), rewarded)
+            p.set_initial_value(self._fluents[s.pddl], c == "1")
+        p.set_initial_value(self._fluents[REWARD], rewarded)
         t0 = time.perf_counter()
         res = self._solve(p)
         self.seconds.append(time.perf_counter() - t0)
@@ -135,6 +163,12 @@ class Planner:
         plan = None
         if res.plan is not None:
             plan = [self.back[a.action.name][0] for a in res.plan.actions]
+            # every suffix of the plan is a plan from the state the domain predicts there
+            here, r = atoms, rewarded
+            for i, op in enumerate(plan[:-1]):
+                dest, rw = self._next[(op, here)]
+                here, r = dest, r or rw
+                self.cache.setdefault((here, r, exclude), plan[i + 1:])
         self.cache[key] = plan
         return list(plan) if plan is not None else None
 
