@@ -18,6 +18,7 @@ Modules, in the order a replay runs through them:
 - :mod:`~afford.replay.series`: the scalar series (rewards, returns, learning curve, states);
 - :mod:`~afford.replay.graph`: the internal-state graph over time (pure);
 - :mod:`~afford.replay.timeline`: everything the recording shows, as plain data (pure);
+- :mod:`~afford.replay.provenance`: the experiences behind each state and split (docs/explain.md);
 - :mod:`~afford.replay.senders`: send a timeline to a Rerun recording stream, and the blueprint;
 - :mod:`~afford.replay.viewer`: ``--connect`` and ``--spawn``;
 - :mod:`~afford.replay.rrdpipe`: the ``.rrd`` file, written through a pipe (a full disk is an
@@ -39,6 +40,12 @@ Entity layout (every path is listed in :data:`ENTITY_PATHS` and :data:`GRAPH_PAT
     metrics/rewards/{reward,episode_return}
     metrics/learning/{eval_return,eval_ci_low,eval_ci_high}     (learning_curve.csv)
     metrics/states/{states_visited,splits}
+    provenance/states/<label>  per internal state: a row at every experience that started in
+                               it (position, skill, outcome, the rule of every condition that
+                               fired); static: a text document and AnyValues ``experiences``
+    provenance/splits/<i>      per split: a row at every experience of its evidence (side of
+                               the split's rule, rules fired), a WARN row where it was made
+                               (:mod:`~afford.replay.provenance`; train-policy runs)
     log/experiences            one text line per experience
     log/episodes               one text line per episode start / end
 

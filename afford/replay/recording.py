@@ -33,6 +33,7 @@ from afford.logs import TOPIC_EPISODE, TOPIC_EXPERIENCE, Log
 from afford.progress import progress_bar
 from afford.replay.ids import recording_id, recording_name
 from afford.replay.inputs import RunInputs, default_out, open_run, parse_episodes
+from afford.replay.provenance import Provenance, send_provenance
 from afford.replay.rrdpipe import RrdPipe
 from afford.replay.timeline import (
     Poses,
@@ -217,6 +218,7 @@ class _Replay:
         self.t_build = 0.0
         self.first = True
         self.static_sent = False
+        self.prov = Provenance.for_run(inp.run_dir, inp.state_space)  # docs/explain.md
 
     def run(self) -> Timeline:
         inp = self.inp
@@ -231,6 +233,8 @@ class _Replay:
             self.acc += ep.duration()
             if self.lite is not None:
                 self.lite.extend(_Lite(e) for e in ep.experiences)
+            if self.prov is not None:
+                self.prov.add(ep.experiences)
             if not self.static_sent:
                 layout = next((ev["layout"] for ev in ep.events
                                if ev.get("event") == "start" and ev.get("layout")), None)
@@ -326,6 +330,7 @@ class _Replay:
                 tl.graph = build_graph(inp.state_space, lite_exps, self.sel, sim_end,
                                        inp.world.skills)
                 send_graph(self.rec, tl.graph)
+                send_provenance(self.rec, self.prov, self.sel, sim_end)
         for path in tl.series_paths:
             name, color = SERIES[path]
             self.rec.log(path, rr.SeriesLines(names=name, colors=[color]), static=True)

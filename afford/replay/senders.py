@@ -172,7 +172,10 @@ def build_blueprint(has_graph: bool, has_curve: bool, extent: Extent | None) -> 
         shares.append(2.0)
     right.append(rrb.Tabs(*series) if len(series) > 1 else series[0])
     shares.append(1.5)
-    right.append(rrb.TextLogView(name="experiences", origin="/log"))
+    log_view = rrb.TextLogView(name="experiences", origin="/log")
+    # provenance (afford/replay/provenance.py): the rows of every state and split entity
+    right.append(rrb.Tabs(log_view, rrb.TextLogView(name="provenance", origin="/provenance"))
+                 if has_graph else log_view)
     shares.append(1.2)
     panel = rrb.Vertical(*right, row_shares=shares)
     if extent is not None:
