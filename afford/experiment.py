@@ -120,6 +120,27 @@ class LabellingConfig(StrictModel):
                              description="experiences of this exploration log; [1, 1000000]")
     tasks: list[str] | None = Field(None, min_length=1, max_length=100,
                                     description="task names that get the row (null: every task)")
+    # reuse (docs/planning.md, configs/experiments/reuse.yaml): where the log comes from
+    name: str | None = Field(None, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$",
+                             description="the row is acquired@<name> (default: the size)")
+    world: Path | None = Field(None, description="world of this log (default: the experiment's)"
+                                                 "; a world of the same kind")
+    own: bool = Field(False, description="each task's own log: simulated with the task's file "
+                                         "(its rules and rewards, random policy) instead of "
+                                         "exploration.task, conditions learned per task")
+
+    @property
+    def row(self) -> str:
+        """The name after ``acquired@`` (and after ``exploration@`` / ``conditions@``)."""
+        if self.name is not None:
+            return self.name
+        return str(self.experiences) + ("-own" if self.own else "") + (
+            f"-{self.world.stem}" if self.world is not None else "")
+
+    @property
+    def same_log(self) -> bool:
+        """Only the size differs from the main exploration log's."""
+        return self.world is None and not self.own
 
 
 class FullConfig(StrictModel):
@@ -221,6 +242,9 @@ def load_experiment(path: Path | str) -> ExperimentConfig:
     cfg.figure1.world = res(cfg.figure1.world)
     cfg.exploration.task = res(cfg.exploration.task)
     cfg.tasks = [res(t) for t in cfg.tasks]
+    for lab in cfg.labellings + (cfg.full.labellings or []):
+        if lab.world is not None:
+            lab.world = res(lab.world)
     check_referenced(cfg, str(path))
     return cfg
 
@@ -261,6 +285,10 @@ def check_referenced(cfg: ExperimentConfig, source: str) -> None:
             if t not in names:
                 raise ConfigError(f"{source}: key '{key}': expected task names from {names}, "
                                   f"got {t!r}")
+        if lab.world is not None and kind_of(load_world_config(lab.world)).name != kind.name:
+            raise ConfigError(f"{source}: key '{key.removesuffix('.tasks')}.world': expected a "
+                              f"world of kind {kind.name!r} (the conditions are used in "
+                              f"{cfg.world}), got {lab.world}")
     for key in ("reference", "expected_splits"):
         for t in getattr(cfg, key):
             if t not in names:
@@ -347,20 +375,22 @@ def rep_dirname(rep: str) -> str:
     return rep.replace(":", "-")
 
 
-def labelled_name(experiences: int) -> str:
-    """The row of ``acquired`` over conditions from an exploration log of this size."""
-    return f"acquired@{experiences}"
+def labelled_name(row: int | str) -> str:
+    """The row of ``acquired`` over the conditions of a labelling (:attr:`LabellingConfig.row`:
+    the exploration log's size, or the labelling's name)."""
+    return f"acquired@{row}"
 
 
-def _labellings(cfg: ExperimentConfig, full: bool) -> list[tuple[int, list[str] | None]]:
-    """(log size, task names or None) of the extra labellings; a size equal to the main
-    exploration log's is the ``acquired`` row itself and is left out."""
+def _labellings(cfg: ExperimentConfig, full: bool) -> list[LabellingConfig]:
+    """The extra labellings; one whose log differs from the main exploration log only by a
+    size equal to it is the ``acquired`` row itself and is left out (as a repeated row)."""
     labs = cfg.full.labellings if full and cfg.full.labellings is not None else cfg.labellings
     main = (cfg.full.exploration_experiences if full else None) or cfg.exploration.experiences
-    out: list[tuple[int, list[str] | None]] = []
+    out: list[LabellingConfig] = []
     for lab in labs:
-        if lab.experiences != main and lab.experiences not in [n for n, _ in out]:
-            out.append((lab.experiences, lab.tasks))
+        if not (lab.same_log and lab.experiences == main) and lab.row not in [
+                x.row for x in out]:
+            out.append(lab)
     return out
 
 
@@ -414,16 +444,26 @@ def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = No
         stages[0].append(sp)
         stages[2].append(sparse_cond)
     labellings = _labellings(cfg, full)
-    lab_conds: dict[int, Job] = {}
-    for n_lab, _tasks in labellings:
-        lx = Job("simulate", f"exploration@{n_lab}", str(jobs_dir / f"exploration@{n_lab}"),
-                 {**expl.params, "experiences": n_lab})
-        lc = Job("conditions", f"conditions@{n_lab}", str(jobs_dir / f"conditions@{n_lab}"), {
+    lab_conds: dict[tuple[str, str | None], Job] = {}  # (row, task name of an own log) -> job
+
+    def lab_jobs(lab: LabellingConfig, task: str | None, task_file: Path | None) -> None:
+        at = f"{lab.row}" if task is None else f"{lab.row}/{task}"
+        params = {**expl.params, "experiences": lab.experiences}
+        if lab.world is not None:
+            params["world"] = str(lab.world)
+        if task_file is not None:
+            params["task"] = str(task_file)
+        lx = Job("simulate", f"exploration@{at}", str(jobs_dir / f"exploration@{at}"), params)
+        lc = Job("conditions", f"conditions@{at}", str(jobs_dir / f"conditions@{at}"), {
             "config": str(cfg.conditions), "log": str(lx.path / "experiences.mcap"),
             "convergence": False, "after": lx.params})
         stages[0].append(lx)
         stages[1].append(lc)
-        lab_conds[n_lab] = lc
+        lab_conds[(lab.row, task)] = lc
+
+    for lab in labellings:
+        if not lab.own:
+            lab_jobs(lab, None, None)
     seed_list = [cfg.seed_base + k for k in range(n_seeds)]
     exps: dict[str, int] = {}
     files: dict[str, Path] = {}
@@ -446,10 +486,13 @@ def plan_experiment(cfg: ExperimentConfig, run_dir: Path, seeds: int | None = No
                             "after": cond.params if rep == "acquired" else None})
                 train[(task.name, rep, s)] = j
                 stages[2].append(j)
-        for n_lab, names in labellings:
-            if names is not None and task.name not in names:
+        for lab in labellings:
+            if lab.tasks is not None and task.name not in lab.tasks:
                 continue
-            lc, rep = lab_conds[n_lab], labelled_name(n_lab)
+            if lab.own:  # the task's own log and conditions
+                lab_jobs(lab, task.name, tpath)
+            lc = lab_conds[(lab.row, task.name if lab.own else None)]
+            rep = labelled_name(lab.row)
             for s in seed_list:
                 j = Job("train", f"{task.name}/{rep}/seed-{s}",
                         str(jobs_dir / "train" / task.name / rep_dirname(rep) / f"seed-{s}"), {

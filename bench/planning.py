@@ -37,6 +37,8 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
+# bench/minigrid.py would shadow the minigrid package (this folder is sys.path[0])
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT / "bench"]
 CONFIGS = ROOT / "configs"
 #: world -> (exploration task, exploration experiences, tasks): the log sizes of the shipped
 #: experiments (configs/experiments/paper.yaml, minigrid.yaml, minigrid-fetch.yaml)
