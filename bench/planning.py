@@ -41,10 +41,12 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT / "bench"]
 CONFIGS = ROOT / "configs"
 #: world -> (exploration task, exploration experiences, tasks): the log sizes of the shipped
-#: experiments (configs/experiments/paper.yaml, minigrid.yaml, minigrid-fetch.yaml)
+#: experiments (configs/experiments/paper.yaml, minigrid-fetch.yaml); DoorKey's 3000, not
+#: minigrid.yaml's 10000 (which puts every condition >= 99% held-out, docs/minigrid.md): the
+#: 10000-experience conditions did not fit the shared machine's time for this page
 SETUPS: dict[str, tuple[str, int, list[str]]] = {
     "foraging": ("explore", 2000, ["forage", "forage-red"]),
-    "minigrid-doorkey": ("minigrid-explore", 10000, ["minigrid-doorkey"]),
+    "minigrid-doorkey": ("minigrid-explore", 3000, ["minigrid-doorkey"]),
     "minigrid-fetch": ("minigrid-explore", 3000, ["minigrid-fetch"]),
 }
 
@@ -138,7 +140,7 @@ def main() -> None:
     bad = [w for w in worlds if w not in SETUPS]
     if bad:
         ap.error(f"--worlds: unknown {bad}; expected some of {list(SETUPS)}")
-    jobs = [(s, w) for w in worlds for s in range(args.seeds)]
+    jobs = [(s, w) for s in range(args.seeds) for w in worlds]  # seed 0 of each first
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
