@@ -10,8 +10,11 @@ command: peak MB, seconds, and the slope (KB per experience) against the previou
 ``--extrapolate N`` adds a row per command extrapolated linearly from the two largest sizes
 measured, marked *extrapolated*.
 
+``--save DIR`` keeps every conditions file learned (``sim-N.conditions.yaml``), to compare the
+rules of two versions on the same logs.
+
 Run: ``python bench/memory.py [--sizes 20000,100000] [--keep DIR] [--only learn|replay]
-[--extrapolate 1000000]``.
+[--extrapolate 1000000] [--save DIR]``.
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ def make_log(root: Path, n: int, console: Console) -> Path:
     return log
 
 
-def measure(kind: str, log: Path, work: Path) -> tuple[float, float]:
+def measure(kind: str, log: Path, work: Path, save: Path | None = None) -> tuple[float, float]:
     if kind == "learn":
         out = work / f"{log.parent.name}.conditions.yaml"
         args = [*CLI, "learn-conditions", str(log), "--out", str(out)]
@@ -67,12 +70,15 @@ def measure(kind: str, log: Path, work: Path) -> tuple[float, float]:
         args = [*CLI, "replay", str(log), "--out", str(out)]
     out.unlink(missing_ok=True)
     mb, secs, _ = run_measured(args)
+    if save is not None and kind == "learn":  # the conditions learned, to compare runs by
+        save.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(out, save / out.name)
     out.unlink(missing_ok=True)
     return mb, secs
 
 
 def bench(sizes: list[int], root: Path, kinds: list[str], extrapolate: int | None,
-          console: Console) -> Table:
+          console: Console, save: Path | None = None) -> Table:
     table = Table(title="afford peak memory (child ru_maxrss)")
     for col in ("command", "experiences", "log MB", "peak RSS MB", "seconds",
                 "KB/exp (slope)"):
@@ -84,7 +90,7 @@ def bench(sizes: list[int], root: Path, kinds: list[str], extrapolate: int | Non
             name = "learn-conditions" if kind == "learn" else "replay"
             points: list[tuple[int, float]] = []
             for n in sizes:
-                mb, secs = measure(kind, logs[n], work)
+                mb, secs = measure(kind, logs[n], work, save)
                 slope = ""
                 if points:
                     n0, mb0 = points[-1]
@@ -108,16 +114,18 @@ def main() -> None:
     ap.add_argument("--only", choices=("learn", "replay"), default=None)
     ap.add_argument("--extrapolate", type=int, default=None, metavar="N",
                     help="also extrapolate the peak to N experiences (marked as such)")
+    ap.add_argument("--save", type=Path, default=None, metavar="DIR",
+                    help="keep each conditions file learned (sim-N.conditions.yaml) in DIR")
     a = ap.parse_args()
     sizes = sorted(int(x) for x in a.sizes.split(",") if x.strip())
     kinds = [a.only] if a.only else ["learn", "replay"]
     console = Console(width=120)
     if a.keep is not None:
         a.keep.mkdir(parents=True, exist_ok=True)
-        console.print(bench(sizes, a.keep, kinds, a.extrapolate, console))
+        console.print(bench(sizes, a.keep, kinds, a.extrapolate, console, a.save))
     else:
         with tempfile.TemporaryDirectory(prefix="afford-bench-memory-") as d:
-            console.print(bench(sizes, Path(d), kinds, a.extrapolate, console))
+            console.print(bench(sizes, Path(d), kinds, a.extrapolate, console, a.save))
 
 
 if __name__ == "__main__":

@@ -257,12 +257,13 @@ BAND_MAX_SHARE = 0.5
 LAPSE = 0.01
 
 
-#: Elements per block of the logistic grid's work arrays (8 MiB of float64 each): the grid has
+#: Elements per block of the logistic grid's work arrays (2 MiB of float64 each): the grid has
 #: 81 x 48 cells per reading, so whole-grid arrays cost ~31 KB per reading (3 GB at 100k
 #: experiences, issue 20); blocks over the grid keep the memory flat and every cell's value
 #: bit for bit what the whole-grid arrays gave (same element operations, each cell's sum over
-#: the readings is the same contiguous reduction).
-LL_BLOCK = 1 << 20
+#: the readings is the same contiguous reduction). 8 MiB blocks (1 << 20) made a ~33 MB spike
+#: of learn-conditions' peak (four live work arrays) at every log size.
+LL_BLOCK = 1 << 18
 
 
 def _log_likelihoods(u: np.ndarray, cf: np.ndarray, centres: np.ndarray, scales: np.ndarray

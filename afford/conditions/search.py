@@ -16,6 +16,10 @@ Local: refinement, pruning, specialisation
     specialisation (the one added test that raises the fitness most) and pruning (tests and rules
     are removed while the fitness does not drop). Refinement puts learned thresholds into the
     gap between the nearest samples on either side of the true boundary.
+
+Size: about 440 lines, the constructive and the local half of one search that share the
+problem's masks and the exact cut scores (:func:`cut_scores`); split, each half would import
+the other's helpers.
 """
 
 from __future__ import annotations
@@ -111,7 +115,9 @@ def best_rule(p: Problem, free: np.ndarray, target: int, width: int,
 
     for _ in range(p.cfg.max_tests):
         seen: set[GRule] = set()
-        cand: list[tuple[float, int, GRule, np.ndarray]] = []
+        # (score, samples, rule, literal, parent mask): a candidate's own mask is made only if
+        # it joins the beam (width^2 masks of n booleans each were ~13 MB at 1M experiences)
+        cand: list[tuple[float, int, GRule, int, np.ndarray]] = []
         for rule, m in beam:
             n = count(m)
             k = count(m & pos)
@@ -125,14 +131,14 @@ def best_rule(p: Problem, free: np.ndarray, target: int, width: int,
                 if r in seen:
                     continue
                 seen.add(r)
-                cand.append((float(sc[li]), int(n[li]), r, lit_mask(li) & m))
+                cand.append((float(sc[li]), int(n[li]), r, int(li), m))
                 taken += 1
                 if taken >= width:
                     break
         if not cand:
             break
         cand.sort(key=lambda c: (-c[0], -c[1]))
-        beam = [(c[2], c[3]) for c in cand[:width]]
+        beam = [(c[2], lit_mask(c[3]) & c[4]) for c in cand[:width]]
         top = cand[0]
         if best is None or top[0] > best[0] + 1e-12:
             best = (top[0], top[1], top[2])
@@ -180,6 +186,52 @@ def targeted_cover(p: Problem, g: Genome, width: int) -> Genome:
 
 # -- local search ------------------------------------------------------------------------------
 
+#: Elements (rows x region-class columns) per block of :func:`cut_scores`' work arrays (2 MiB
+#: of float64 each): whole (samples x columns) arrays cost ~1 KB per sample at 10 rules (100 MiB
+#: traced on 200 000 samples, a 1M-experience log's condition; tests/test_memory.py, issue 20)
+CUT_BLOCK = 1 << 18
+
+
+def cut_scores(codes: np.ndarray, base: np.ndarray, L: int, K: int, covers_first: bool,
+               tau: float) -> np.ndarray:
+    """Fitness sum (before normalising) of every cut of the sorted samples of one rule.
+
+    ``codes[q]``: region * K + class of the q-th sorted sample when the rule does not cover it;
+    ``base``: the (region, class) counts of the samples the rule never sees. Entry ``c`` of the
+    result is the total region score when the rule covers the first ``c`` sorted samples
+    (``covers_first``, a ``<=`` test) or the last ``m - c``. Computed in blocks of
+    :data:`CUT_BLOCK` elements over the cuts: every entry is bit for bit what whole
+    (cuts x columns) arrays give (integer counts, the same element operations and the same
+    per-row reduction), at constant memory."""
+    W = (L + 1) * K
+    m = codes.size
+    tot = np.bincount(codes, minlength=W).astype(np.float64)  # counts of all m samples
+    tot_cls = tot.reshape(L + 1, K).sum(axis=0)
+    base_tot = base + tot
+    total = np.empty(m + 1)
+    rows = max(2, CUT_BLOCK // W)
+    carry = np.zeros(W)  # counts of the samples before the block
+    for s in range(0, m + 1, rows):
+        e = min(m + 1, s + rows)
+        cum = np.zeros((e - s, W))  # cum[r - s]: counts of the first r sorted samples
+        cum[np.arange(1, e - s), codes[s:e - 1]] = 1.0
+        np.cumsum(cum, axis=0, out=cum)
+        cum += carry
+        if e <= m:
+            carry = cum[-1].copy()
+            carry[codes[e - 1]] += 1.0
+        cum_cls = cum.reshape(e - s, L + 1, K).sum(axis=1)  # class counts of the first r
+        if covers_first:
+            covered = cum_cls
+            others = base_tot - cum
+        else:
+            covered = tot_cls - cum_cls
+            others = base + cum
+        total[s:e] = scores(covered, tau) + scores(others.reshape(e - s, L + 1, K),
+                                                   tau).sum(axis=1)
+    return total
+
+
 def refine_threshold(p: Problem, g: list[GRule], i: int, k: int) -> bool:
     """Move numeric threshold k of rule i to its best position (exact, all else fixed)."""
     rule = g[i]
@@ -206,19 +258,7 @@ def refine_threshold(p: Problem, g: list[GRule], i: int, k: int) -> bool:
     order = idx[np.argsort(col[idx], kind="stable")]
     vals = col[order]
     m = vals.size
-    onehot = np.zeros((m, (L + 1) * K))
-    onehot[np.arange(m), assign[order] * K + p.y[order]] = 1.0
-    cum = np.zeros((m + 1, (L + 1) * K))
-    np.cumsum(onehot, axis=0, out=cum[1:])
-    tot = cum[m]
-    cum_cls = cum.reshape(m + 1, L + 1, K).sum(axis=1)  # class counts of the first p samples
-    if op == "<=":  # the first p sorted samples are covered by rule i
-        covered = cum_cls
-        others = base + tot - cum
-    else:  # the last m - p are covered
-        covered = cum_cls[m] - cum_cls
-        others = base + cum
-    total = scores(covered, p.tau) + scores(others.reshape(m + 1, L + 1, K), p.tau).sum(axis=1)
+    total = cut_scores(assign[order] * K + p.y[order], base, L, K, op == "<=", p.tau)
     # candidate cut positions: between two distinct sorted values
     ps = np.flatnonzero(vals[1:] > vals[:-1]) + 1
     if ps.size == 0:
