@@ -34,6 +34,7 @@ from typer.core import TyperGroup
 
 from afford import __version__
 from afford.errors import AffordError
+from afford.limits import MAX_LOG_EXPERIENCES, MAX_SEED, MAX_SEEDS, MAX_TASK_EXPERIENCES
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -87,11 +88,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 POLICIES = ("random", "expert")
 BACKENDS = ("local", "serial", "ray")  # as afford.backends.BACKENDS (tests check)
 
-#: Ranges of the numeric options (as the config models' bounds: afford.experiment).
-MAX_SEED = 2**63 - 1
-MAX_LOG_EXPERIENCES = 10_000_000  # simulate: ~528 bytes of log per experience (README, Memory)
-MAX_TASK_EXPERIENCES = 100_000  # train-policy
-MAX_SEEDS = 1000
+#: Ranges of the numeric options (the config models' bounds too: afford.limits).
 MAX_WORKERS = 256
 
 #: Shipped configs used when an option is not given (names for afford.resources.config_path).

@@ -58,6 +58,7 @@ from afford.config import StrictModel, dump_config, key_error, load_yaml, valida
 from afford.errors import AffordError, ConfigError
 from afford.io import write_yaml
 from afford.jobs import DONE, Job, JobResult, is_done, mark_done, portable_params
+from afford.limits import MAX_LOG_EXPERIENCES, MAX_SEED, MAX_SEEDS, MAX_TASK_EXPERIENCES
 from afford.progress import progress_bar
 from afford.report import (
     RESULTS_CSV,
@@ -77,11 +78,8 @@ from afford.summary import ExpectedSplit
 # ---------------------------------------------------------------------------------------------
 #: Bounds of the experiment's sizes: exploration / sparse logs (shipped 2000, --full 5000),
 #: task experiences per run (shipped 300-1000; as a task's learning.experiences), seeds per
-#: (task, representation) (shipped 5, --full 10), and the jobs of one sweep (shipped 90).
-MAX_LOG_EXPERIENCES = 1_000_000
-MAX_TASK_EXPERIENCES = 100_000
-MAX_SEEDS = 1000
-MAX_SEED = 2**63 - 1
+#: (task, representation) (shipped 5, --full 10): the CLI's bounds too (afford.limits); and
+#: the jobs of one sweep (shipped 90).
 MAX_JOBS = 100_000
 #: Rows of the live table of finished jobs (the latest ones).
 TABLE_ROWS = 12
@@ -91,7 +89,8 @@ class ExplorationConfig(StrictModel):
     """The exploration ``simulate`` run the conditions are learned from."""
 
     experiences: int = Field(2000, ge=1, le=MAX_LOG_EXPERIENCES,
-                             description="experiences of the exploration run; [1, 1000000]")
+                             description=f"experiences of the exploration run; "
+                                         f"[1, {MAX_LOG_EXPERIENCES}]")
     seed: int = Field(0, ge=0, le=MAX_SEED,
                       description="seed of layouts and the random policy; [0, 2^63 - 1]")
     policy: Literal["random", "expert"] = "random"
@@ -105,7 +104,8 @@ class Figure1Config(StrictModel):
     enabled: bool = True
     world: Path = Field(default_factory=lambda: config_path("world/sparse"))
     experiences: int = Field(2000, ge=1, le=MAX_LOG_EXPERIENCES,
-                             description="experiences of the sparse run; [1, 1000000]")
+                             description=f"experiences of the sparse run; "
+                                         f"[1, {MAX_LOG_EXPERIENCES}]")
     seed: int = Field(0, ge=0, le=MAX_SEED, description="[0, 2^63 - 1]")
 
 
@@ -117,7 +117,8 @@ class LabellingConfig(StrictModel):
     (the same partition); the drive before gave ``distance(x) <= 281.6`` from 2000 (README)."""
 
     experiences: int = Field(ge=1, le=MAX_LOG_EXPERIENCES,
-                             description="experiences of this exploration log; [1, 1000000]")
+                             description=f"experiences of this exploration log; "
+                                         f"[1, {MAX_LOG_EXPERIENCES}]")
     tasks: list[str] | None = Field(None, min_length=1, max_length=100,
                                     description="task names that get the row (null: every task)")
 
@@ -130,9 +131,9 @@ class FullConfig(StrictModel):
                                     description="at least this many task experiences per run (a "
                                                 "task asking for more keeps its own); [1, 100000]")
     exploration_experiences: int | None = Field(None, ge=1, le=MAX_LOG_EXPERIENCES,
-                                                description="[1, 1000000]")
+                                                description=f"[1, {MAX_LOG_EXPERIENCES}]")
     figure1_experiences: int | None = Field(None, ge=1, le=MAX_LOG_EXPERIENCES,
-                                            description="[1, 1000000]")
+                                            description=f"[1, {MAX_LOG_EXPERIENCES}]")
     labellings: list[LabellingConfig] | None = Field(None, max_length=10,
                                                      description="replaces 'labellings'")
 
