@@ -9,10 +9,10 @@ from __future__ import annotations
 MAX_SEED = 2**63 - 1
 #: Most seeds per (task, representation) of one experiment (shipped 5, --full 10).
 MAX_SEEDS = 1000
-#: Most experiences of one `afford simulate` log (~545 bytes of log each: ~5.4 GB).
+#: Most experiences of one exploration log, `afford simulate --experiences` and an experiment's
+#: exploration / sparse logs alike (~545 bytes of log each: ~5.4 GB at the bound; learn-conditions'
+#: memory is bounded in the log, bench/memory.py).
 MAX_LOG_EXPERIENCES = 10_000_000
-#: Most experiences of an experiment's exploration / sparse logs (shipped 2000, --full 5000).
-MAX_EXPERIMENT_LOG_EXPERIENCES = 1_000_000
 #: Most task experiences of one train-policy run (a task's ``learning.experiences``; shipped
 #: 300-1000).
 MAX_TASK_EXPERIENCES = 100_000
