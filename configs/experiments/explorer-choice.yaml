@@ -24,6 +24,8 @@ tasks:                               # each task as shipped and as its posterior
   - ../tasks/ablations/forage-red-minblock2.yaml  # ablation: forage-red's settings before the one default learner (min_block 2, plain greedy)
   - ../tasks/forage-circle.yaml                    # as shipped: posterior sampling + the paper's split test
   - ../tasks/ablations/forage-circle-rmax.yaml     # as shipped before: rmax + grouped
+  - ../tasks/ablations/forage-red-beta.yaml        # ablation: the one default learner with its earlier reward prior, Beta(1, 1)
+  - ../tasks/ablations/forage-circle-beta.yaml     # the same for forage-circle
 
 reference: {}                        # every task's 95% target is its best representation's mean final return
 
@@ -33,6 +35,8 @@ expected_splits:                     # as paper.yaml: the split each task is bui
   forage-red-minblock2: {action: pick, kind: reinforcement, feature: color}  # the same
   forage-circle: {feature: shape}                                            # any split on shape
   forage-circle-rmax: {feature: shape}                                       # the same
+  forage-red-beta: {action: pick, kind: reinforcement, feature: color}       # the same
+  forage-circle-beta: {feature: shape}                                       # the same
 
 representations:                     # acquired and the baselines that matter for 'best' on these tasks
   - acquired                         # learned outcome conditions + task-specific splits
