@@ -322,7 +322,7 @@ def _state_space(d: Path) -> dict:
 
 
 @pytest.mark.parametrize(("representation", "n", "seed"), [("expert", 40, 11),
-                                                            ("acquired", 80, 3)])  # seed 3 splits at 55 (the one default learner)
+                                                            ("acquired", 90, 11)])  # seed 11 splits at 75 (the one default learner)
 def test_run_is_deterministic(tmp_path: Path, foraging: ForagingConfig, small_task: TrainConfig,
                               conditions_file: Path, representation: str, n: int,
                               seed: int) -> None:

@@ -570,7 +570,7 @@ def test_learning_from_streamed_features_is_identical(small_log: Path) -> None:
     assert feats.table.n < 2 * len(exps)  # a step's source row is the previous destination's
     a = learn_conditions(exps, cfg, np.random.default_rng(4), KIND.skills, KIND.language,
                          world=KIND.name)
-    b = learn_conditions_from_features(feats, cfg, np.random.default_rng(4))
+    b = learn_conditions_from_features(feats, cfg, np.random.default_rng(4), world=world)
     assert a.to_dict() == b.to_dict()
     assert convergence(exps, cfg, np.random.default_rng(1), KIND.skills, KIND.language,
                        sizes=(10, 50)) == \

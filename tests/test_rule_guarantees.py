@@ -124,7 +124,8 @@ def test_evolve_returns_no_less_than_it_evaluated(seed: int, n: int, noise: floa
     X, y, space = noisy_data(seed, n, noise, k, missing)
     cfg = GAConfig(population=20, generations=30, patience=10, islands=islands, beam=beam,
                    rule_penalty=rule_penalty, test_penalty=test_penalty,
-                   refine_every=refine_every, rule_crossover=0.5 if beam else 0.0)
+                   refine_every=refine_every, rule_crossover=0.5 if beam else 0.0,
+                   significance=0.0)  # the code default is 1.5: > 0 trades training fitness
     seen: list[float] = []
     evaluate = Problem.evaluate
 

@@ -279,7 +279,7 @@ def logistic_band(u: np.ndarray, c: np.ndarray, v: float, band_tau: float, min_s
         return None
     r = float(np.sort(np.abs(u - v))[min(20, u.size - 1)])
     span = float(u.max() - u.min())
-    if not r > 0:
+    if not (r > 0 and span > 0):  # one distinct reading: no transition to fit
         return None
     cf = c.astype(np.float64)
     scales = np.geomspace(span / 1e5, span / 2, 48)
