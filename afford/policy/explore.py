@@ -125,7 +125,7 @@ class PosteriorExplorer(Explorer):
         self._v: np.ndarray = np.zeros(0)
         self._key: tuple[int, int] | None = None  # (split version, model size) of the draw
         self._tables = TableCache()
-        self._pooled_n = self._pooled_s = 0.0  # experiences and rescaled reward sum (pooled)
+        self._pooled_rate = 0.5  # reward_prior pooled: the prior's mean, set by each draw
 
     def _stale(self, agent: AgentView, state: str) -> bool:
         if self._key is None or self._key[0] != agent.split_version:
@@ -156,7 +156,7 @@ class PosteriorExplorer(Explorer):
         if prior == "pooled":
             # Beta of strength 2 centred on the pooled (Laplace-smoothed) rate of every
             # experience so far: a sparse task's untried pair is worth its sparse rate, not 1/2
-            m = (self._pooled_s + 1.0) / (self._pooled_n + 2.0)
+            m = self._pooled_rate
             s = np.clip((r_sum - n * lo) / span, 0.0, n)
             return lo + span * agent.rng.beta(2.0 * m + s, 2.0 * (1.0 - m) + n - s)
         mean = (r_sum + 0.5 * (lo + hi)) / (n + 1.0)
@@ -174,9 +174,9 @@ class PosteriorExplorer(Explorer):
         t = self._tables.get(agent)
         if self.lc.posterior.reward_prior == "pooled":
             span = max(agent.r_hi - agent.r_lo, 1e-12)
-            self._pooled_n = float(t.n.sum())
-            self._pooled_s = float(np.clip((t.r_sum.sum() - t.n.sum() * agent.r_lo) / span,
-                                           0.0, self._pooled_n))
+            n_all = float(t.n.sum())
+            s_all = float(np.clip((t.r_sum.sum() - n_all * agent.r_lo) / span, 0.0, n_all))
+            self._pooled_rate = (s_all + 1.0) / (n_all + 2.0)  # Laplace-smoothed
         n_s, n_a = len(t.states), t.n_a
         self._key = (agent.split_version, len(agent.model))
         if n_s == 0:
