@@ -6,8 +6,9 @@ policy (eq. 8) over ``evaluation.episodes`` episodes whose layouts come from fix
 afford reports). The episodes are the engine's (:func:`afford.episode.run_episode`), in a world of their own.
 
 The simulator is deterministic, so an evaluation episode's return depends only on the greedy
-actions in the internal states it passes through. Each episode remembers those (state, action)
-choices; it is re-simulated only when one of them changed, or when a split since changed the
+actions in the internal states it passes through (each given what the episode saw there,
+``greedy.memory``, :mod:`afford.policy.greedy`). Each episode remembers those choices; it is
+re-simulated only when one of them changed, or when a split since changed the
 labels it passed through: a split (or refit) of state L relabels only snapshots labelled L or one
 of L's descendants (``L:0``, ``L:1:0``, ...), so an episode that never passed through one keeps
 every label (the agent's ``split_parents`` names the states of each split version).
@@ -15,35 +16,23 @@ every label (the agent's ``split_parents`` names the states of each split versio
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from afford.episode import run_episode
 from afford.policy.agent import Agent
+from afford.policy.greedy import GreedyPolicy, decide
 from afford.seeds import episode_rng
 from afford.stats import mean_ci
 from afford.tasks import TaskConfig
+from afford.types import GreedyChoice
 
 
 @dataclass
 class _Episode:
     version: int
-    choices: list[tuple[str, str]]
+    choices: list[GreedyChoice]
     discounted_return: float
-
-
-@dataclass
-class _Greedy:
-    """The agent's greedy policy, remembering each (state, action) it chose."""
-
-    agent: Agent
-    choices: list[tuple[str, str]] = field(default_factory=list)
-
-    def act(self, snapshot: Any) -> str:
-        state, _ = self.agent.label(snapshot)
-        action = self.agent.greedy_action(state)
-        self.choices.append((state, action))
-        return action
 
 
 class Evaluator:
@@ -55,7 +44,7 @@ class Evaluator:
         self.episodes_simulated = 0
 
     def _run(self, agent: Agent, i: int) -> _Episode:
-        policy = _Greedy(agent)
+        policy = GreedyPolicy(agent, self.task.learning.greedy.memory)
         end = run_episode(self.world, self.task, policy,
                           episode_rng(self.task.evaluation.seed, i), index=i)
         self.episodes_simulated += 1
@@ -64,28 +53,31 @@ class Evaluator:
     def evaluate(self, agent: Agent) -> tuple[float, float, float]:
         """Mean discounted return of the greedy policy and its 95% confidence interval."""
         returns = []
-        greedy: dict[str, str] = {}  # state -> greedy action, once per state per evaluation
+        # (state, what the episode did there) -> greedy action, once per evaluation
+        greedy: dict[tuple[str, tuple[str, ...]], str] = {}
         for i in range(self.task.evaluation.episodes):
             ep = self.cache.get(i)
-            if ep is None or not self._still_valid(ep, agent, greedy):
+            if ep is None or not self._still_valid(ep, agent, self.task.learning.greedy.memory,
+                                                   greedy):
                 ep = self._run(agent, i)
                 self.cache[i] = ep
             returns.append(ep.discounted_return)
         return mean_ci(returns)
 
     @staticmethod
-    def _still_valid(ep: _Episode, agent: Agent, greedy: dict[str, str]) -> bool:
+    def _still_valid(ep: _Episode, agent: Agent, memory: str,
+                     greedy: dict[tuple[str, tuple[str, ...]], str]) -> bool:
         """Whether re-simulating the episode would repeat it: its labels and actions hold."""
         if ep.version != agent.split_version:
             split = {p for ps in agent.split_parents[ep.version:agent.split_version] for p in ps}
             prefixes = tuple(p + ":" for p in split)
-            if any(s in split or s.startswith(prefixes) for s, _ in ep.choices):
+            if any(s in split or s.startswith(prefixes) for s, _, _ in ep.choices):
                 return False
             ep.version = agent.split_version  # its labels hold under the current splits
-        for s, a in ep.choices:
-            g = greedy.get(s)
+        for s, x, a in ep.choices:
+            g = greedy.get((s, x))
             if g is None:
-                g = greedy[s] = agent.greedy_action(s)
+                g = greedy[s, x] = decide(agent, memory, s, x)
             if g != a:
                 return False
         return True

@@ -624,16 +624,19 @@ def test_one_row_labels_are_the_vectorised_labels(rep: AcquiredRepresentation, s
         assert [rl.region_of_row(x.tolist()) for x in X] == rl.regions(X).tolist()
 
 
+@pytest.mark.parametrize("memory", ["none", "episode"])
 def test_evaluation_cache_equals_fresh_evaluations(tmp_path: Path, foraging: ForagingConfig,
                                                    small_task: TrainConfig,
                                                    conditions_file: Path,
-                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+                                                   monkeypatch: pytest.MonkeyPatch,
+                                                   memory: str) -> None:
     """The evaluator re-simulates an episode only when a greedy action it took changed or a
     split since touched a state it passed through; every cached evaluation must equal a fresh
-    one (all episodes re-simulated), before and after splits."""
+    one (all episodes re-simulated), before and after splits, whatever the greedy memory."""
     from afford.evaluate import Evaluator
 
     task = small_task.model_copy(deep=True)
+    task.learning.greedy.memory = memory
     task.evaluation.every = 10
     task.evaluation.episodes = 6
     cached = Evaluator.evaluate

@@ -7,7 +7,8 @@ import pytest
 from pydantic import BaseModel, ValidationError
 from typer.testing import CliRunner
 
-from afford import cli, constants as limits, experiment
+from afford import cli, experiment
+from afford import constants as limits
 
 LOG_FIELDS = [
     (experiment.ExplorationConfig, "experiences"),

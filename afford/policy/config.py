@@ -95,6 +95,10 @@ class GreedyConfig(StrictModel):
         description="act on a lower-confidence Q: value iteration on the mean reward minus "
                     "pessimism * (R_hi - R_lo) / sqrt(n(s, a)) (untried pairs 0, as the plain "
                     "Q); 0 = the plain Q of eq. 9; [0, 100]")
+    memory: Literal["none", "episode"] = Field(
+        "episode", description="none: the memoryless greedy policy of eq. 8; episode: each time "
+                            "a skill left the state as it was in this episode counts as one "
+                            "more experience of that pair (afford.policy.greedy)")
 
 
 class LearningConfig(StrictModel):

@@ -21,12 +21,14 @@ tasks:                               # task configs learned over the same condit
   - ../tasks/ablations/minigrid-doorkey-rmax.yaml        # ablation: what DoorKey shipped before (rmax + grouped split test, plain greedy)
   - ../tasks/ablations/minigrid-doorkey-posterior.yaml   # ablation: posterior sampling + the grouped split test
   - ../tasks/ablations/minigrid-doorkey-beta.yaml        # ablation: the one default learner with its earlier reward prior, Beta(1, 1)
+  - ../tasks/ablations/minigrid-doorkey-memoryless.yaml  # ablation: the one default learner with the memoryless greedy policy (greedy.memory: none)
 
 reference:                           # per task name: representation whose mean final return is the 95% target
   minigrid-doorkey: best             # no hand-designed optimum: the best representation's mean final return
   minigrid-doorkey-rmax: best        # the same
   minigrid-doorkey-posterior: best   # the same
   minigrid-doorkey-beta: best        # the same
+  minigrid-doorkey-memoryless: best  # the same
 
 expected_splits:                     # per task name: the split the task is built to need; summary.md counts the seeds that made it
   minigrid-doorkey:                  # the learned vocabulary does not tell the key from the door far away
@@ -42,6 +44,10 @@ expected_splits:                     # per task name: the split the task is buil
     kind: value                      # as above
     feature: type                    # as above
   minigrid-doorkey-beta:             # the same split
+    action: goto                     # as above
+    kind: value                      # as above
+    feature: type                    # as above
+  minigrid-doorkey-memoryless:       # the same split
     action: goto                     # as above
     kind: value                      # as above
     feature: type                    # as above
