@@ -43,7 +43,7 @@ def decide(agent: Agent, memory: str, state: str, context: tuple[str, ...]) -> s
     """
     if memory != "episode" or not context:
         return agent.greedy_action(state)
-    values = {d: float(np.max(row)) for d, row in agent.greedy_q().items()}
+    q = agent.greedy_q()
     gamma, model = agent.gamma, agent.model
     best, choice = -np.inf, agent.skills[0]
     for b in agent.skills:
@@ -51,7 +51,8 @@ def decide(agent: Agent, memory: str, state: str, context: tuple[str, ...]) -> s
         k = context.count(b)
         if model.tried(state, b):
             n, r_sum, cont = model.backup_terms(state, b)
-            leave = sum(c * values.get(d, 0.0) for d, c in cont.items() if d != state)
+            leave = sum(c * float(np.max(q[d])) for d, c in cont.items()
+                        if d != state and d in q)
             p_stay = (cont.get(state, 0) + k) / (n + k)
             x = (r_sum + gamma * leave) / (n + k) / (1.0 - gamma * p_stay)
         if x > best + 1e-12:
