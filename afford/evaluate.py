@@ -57,15 +57,13 @@ class Evaluator:
         greedy: dict[tuple[str, tuple[str, ...]], str] = {}
         for i in range(self.task.evaluation.episodes):
             ep = self.cache.get(i)
-            if ep is None or not self._still_valid(ep, agent, self.task.learning.greedy.memory,
-                                                   greedy):
+            if ep is None or not self._still_valid(ep, agent, greedy):
                 ep = self._run(agent, i)
                 self.cache[i] = ep
             returns.append(ep.discounted_return)
         return mean_ci(returns)
 
-    @staticmethod
-    def _still_valid(ep: _Episode, agent: Agent, memory: str,
+    def _still_valid(self, ep: _Episode, agent: Agent,
                      greedy: dict[tuple[str, tuple[str, ...]], str]) -> bool:
         """Whether re-simulating the episode would repeat it: its labels and actions hold."""
         if ep.version != agent.split_version:
@@ -77,7 +75,7 @@ class Evaluator:
         for s, x, a in ep.choices:
             g = greedy.get((s, x))
             if g is None:
-                g = greedy[s, x] = decide(agent, memory, s, x)
+                g = greedy[s, x] = decide(agent, self.task.learning.greedy.memory, s, x)
             if g != a:
                 return False
         return True

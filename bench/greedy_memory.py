@@ -35,12 +35,9 @@ from typing import Any
 import numpy as np
 
 import afford.train_policy as tp
-from afford.episode import run_episode
 from afford.evaluate import Evaluator
 from afford.experiment import experiment_conditions, load_experiment
 from afford.metrics import median_all, reach
-from afford.policy.greedy import GreedyPolicy
-from afford.seeds import episode_rng
 from afford.tasks import load_task
 from afford.worlds import kind_of, load_world_config
 
@@ -50,11 +47,14 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT / "bench"
 
 
 def _evaluate(world: Any, task: Any, agent: Any, memory: str, episodes: int) -> tuple[float, float]:
-    """(success share, mean discounted return) of the greedy policy with ``memory``."""
-    ends = [run_episode(world, task, GreedyPolicy(agent, memory),
-                        episode_rng(task.evaluation.seed, i), index=i) for i in range(episodes)]
-    return (sum(e.discounted > 0 for e in ends) / episodes,
-            float(np.mean([e.discounted for e in ends])))
+    """(success share, mean discounted return) of the greedy policy with ``memory``: afford's own
+    evaluator on ``episodes`` of the task's fixed layouts."""
+    t = task.model_copy(deep=True)
+    t.learning.greedy.memory = memory
+    t.evaluation.episodes = episodes
+    ev = Evaluator(world, t)
+    mean, _lo, _hi = ev.evaluate(agent)
+    return sum(ev.cache[i].discounted_return > 0 for i in range(episodes)) / episodes, mean
 
 
 Job = tuple[str, int, str, "str | None", list[str], int, int]
