@@ -19,13 +19,23 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from afford.episode import run_episode
+from afford.episode import SinkBase, Step, run_episode
 from afford.policy.agent import Agent
 from afford.policy.greedy import GreedyPolicy, decide
 from afford.seeds import episode_rng
 from afford.stats import mean_ci
 from afford.tasks import TaskConfig
 from afford.types import GreedyChoice
+
+
+class _Rewards(SinkBase):
+    """Tells the greedy policy each step's reward (its memory needs them)."""
+
+    def __init__(self, policy: GreedyPolicy) -> None:
+        self.policy = policy
+
+    def step(self, step: Step) -> None:
+        self.policy.observe(step.experience.reward)
 
 
 @dataclass
@@ -46,7 +56,8 @@ class Evaluator:
     def _run(self, agent: Agent, i: int) -> _Episode:
         policy = GreedyPolicy(agent, self.task.learning.greedy.memory)
         end = run_episode(self.world, self.task, policy,
-                          episode_rng(self.task.evaluation.seed, i), index=i)
+                          episode_rng(self.task.evaluation.seed, i), index=i,
+                          sinks=(_Rewards(policy),))
         self.episodes_simulated += 1
         return _Episode(agent.split_version, policy.choices, end.discounted)
 

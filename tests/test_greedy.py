@@ -39,23 +39,29 @@ def test_episode_memory_counts_this_episode_s_unchanged_states_as_experiences() 
     (x = 0.25 / (1 - 0.9 * 3/4) = 0.769): the memoryless policy looks, and keeps looking in a
     layout where look changes nothing. With the episode's memory, a look that left s as it was
     counts as one more experience of (s, look) that stayed: after one, x = 0.5 / (1 - 0.9 / 2)
-    = 0.909, still look; after two, (1/3) / (1 - 0.9 * 2/3) = 0.833; after three, 0.25 / 0.325
-    = 0.769, a tie with grab that goes to the earlier skill; after four, 0.2 / 0.28 = 0.714:
-    grab."""
+    = 0.909, still look; after two the episode has seen look come back more often than
+    training tried it, so look is worth 0: grab. (``stays``, the rule before, has no such bound:
+    after two, (1/3) / (1 - 0.9 * 2/3) = 0.833; after three, 0.25 / 0.325 = 0.769, a tie with
+    grab that goes to the earlier skill; after four, 0.2 / 0.28 = 0.714: grab.)"""
     rows = ([(0, 0, "look", "s", "end"), (1, 0, "grab", "s", "end")]
             + [(e, 0, "grab", "s", "s") for e in (2, 3, 4)])
     agent = _agent(rows, ("look", "grab", "wait"))
     assert agent.gamma == 0.9
-    assert decide(agent, "none", "s", ()) == decide(agent, "episode", "s", ()) == "look"
-    assert decide(agent, "episode", "s", ("look",) * 2) == "look"
-    assert decide(agent, "episode", "s", ("look",) * 4) == "grab"
+    for memory in ("none", "stays", "episode"):
+        assert decide(agent, memory, "s", ()) == "look"
+    assert decide(agent, "episode", "s", ("look",)) == "look"
+    assert decide(agent, "episode", "s", ("look",) * 2) == "grab"
+    assert decide(agent, "stays", "s", ("look",) * 3) == "look"
+    assert decide(agent, "stays", "s", ("look",) * 4) == "grab"
     policy = GreedyPolicy(agent, "episode")
-    assert [policy.act("s") for _ in range(5)] == ["look"] * 4 + ["grab"]
-    assert policy.choices[4] == ("s", ("look",) * 4, "grab")
-    # grab stays too: one more stayed experience for it, x = 0.2 / (1 - 0.9 * 0.8) = 0.714,
-    # a tie with look's 0.714 after four: the earlier skill
-    assert policy.act("s") == "look" and policy.choices[5][1] == ("grab",) + ("look",) * 4
+    assert [policy.act("s") for _ in range(3)] == ["look", "look", "grab"]
+    assert policy.choices[2] == ("s", ("look",) * 2, "grab")
+    # grab comes back too: x = 0.2 / (1 - 0.9 * 0.8) = 0.714 > look's 0 and wait's 0; after
+    # grab's fifth (more than its 4 tries), both are worth 0: wait, which came back least
+    assert [policy.act("s") for _ in range(5)] == ["grab"] * 4 + ["wait"]
     assert [GreedyPolicy(agent, "none").act("s") for _ in range(6)] == ["look"] * 6
+    old = GreedyPolicy(agent, "stays")
+    assert [old.act("s") for _ in range(5)] == ["look"] * 4 + ["grab"]
     # a pair tried often barely moves: 100 looks from s, a third end the episode
     often = ([(e, 0, "look", "s", "end" if e % 3 == 0 else "s") for e in range(100)]
              + [(100, 0, "grab", "s", "end")] + [(e, 0, "grab", "s", "s") for e in range(101, 106)])
@@ -76,3 +82,42 @@ def test_episode_memory_forgets_at_the_end_of_the_episode() -> None:
     assert GreedyPolicy(agent, "episode").act("s") == "look"
     assert len(agent.model) == n
     assert all(np.array_equal(q[s], row) for s, row in agent.greedy_q().items())
+
+
+def test_a_state_the_agent_never_acted_in_is_not_left_to_one_skill() -> None:
+    """Every skill is worth 0 in a state the agent never tried anything in: the memoryless
+    policy repeats the first skill; with the episode's memory each one that left the state as
+    it was gives way to one that came back fewer times (``stays``, the rule before, repeats the
+    first skill too)."""
+    agent = _agent([(0, 0, "look", "s", "end")], ("look", "grab", "wait"))
+    for memory in ("none", "stays"):
+        assert [GreedyPolicy(agent, memory).act("new") for _ in range(4)] == ["look"] * 4
+    policy = GreedyPolicy(agent, "episode")
+    assert [policy.act("new") for _ in range(4)] == ["look", "grab", "wait", "look"]
+
+
+def test_episode_memory_counts_a_return_with_nothing_gained() -> None:
+    """pick from s ends the episode in 2 of 3 tries and reached h in the third; drop from h went
+    back to s in its one try; wait from h ends the episode once in 4, else stays. V(s) = 0.913,
+    V(h) = 0.9 V(s) = 0.822 > wait's 0.25 + 0.675 V(h) = 0.805: in a layout where pick takes
+    the wrong object, the policy picks and drops for ever. Coming back to h with no reward since
+    it left h counts as one more experience of (h, drop) that stayed: x_drop = 0.9 * 0.913 / 2
+    / (1 - 0.45) = 0.747 < x_wait = 0.25 / 0.325 = 0.769, and the loop ends (``stays`` never
+    sees it: no skill left a state as it was at once)."""
+    rows = ([(0, 0, "pick", "s", "h"), (0, 1, "drop", "h", "s"), (0, 2, "pick", "s", "end"),
+             (1, 0, "pick", "s", "end")]
+            + [(2, i, "wait", "h", "h") for i in range(3)] + [(2, 3, "wait", "h", "end")])
+    agent = _agent(rows, ("pick", "drop", "wait"))
+    for memory, want in (("stays", ["pick", "drop"] * 3), ("episode", ["pick", "drop", "pick", "wait"])):
+        policy = GreedyPolicy(agent, memory)
+        got = []
+        for state in (["s", "h"] * 3)[:len(want)]:
+            got.append(policy.act(state))
+            policy.observe(0.0)
+        assert got == want, memory
+    # a reward on the way makes the return progress, not a loop
+    policy = GreedyPolicy(agent, "episode")
+    for state, reward in (("s", 0.0), ("h", 1.0), ("s", 0.0)):
+        policy.act(state)
+        policy.observe(reward)
+    assert policy.act("h") == "drop" and policy.choices[-1][1] == ()

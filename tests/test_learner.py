@@ -656,3 +656,37 @@ def test_evaluation_cache_equals_fresh_evaluations(tmp_path: Path, foraging: For
     assert seen[-1][0] >= 1  # a split happened (seed 6 splits at 140; evaluations after
     # it keep episodes that never passed the split state: without that check this test fails)
     assert seen[-1][1] < 6 * len(seen)  # and the cache did spare episodes
+
+
+@pytest.mark.parametrize("pooled", [False, True])
+def test_pooled_reward_split_over_aliased_states(rep: AcquiredRepresentation, pooled: bool) -> None:
+    """pick gives +1 for a red object, 0 otherwise, both empty-handed (NEAR) and holding
+    something (its own base state), 7 experiences each: fewer than min_experiences (8), so
+    neither state is examined alone. ``split.pooled`` tests the 14 together, and the one
+    symbol splits both states."""
+    task = TrainConfig(rewards=[{"event": "picked", "color": "red", "reward": 1.0}])
+    task.learning.split.pooled = pooled
+    learner = Learner(rep, task, np.random.default_rng(3))
+    colors = ["red", "green", "red", "blue", "yellow", "red", "green"]
+    ep = 0
+    for holding in (False, True):
+        for c in colors:
+            src = snap(200.0, 50.0, c, holding=holding)
+            feed(learner, exp(ep, 0, "pick", float(c == "red"), src,
+                              snap(None, holding=True, color=c), terminated=True))
+            ep += 1
+    learner.plan()
+    near, near_holding = rep.label(snap(200, 50)), rep.label(snap(200, 50, holding=True))
+    assert near != near_holding
+    rec = learner.search_split(len(learner.exps))
+    if not pooled:
+        assert rec is None and learner.splits == []
+        return
+    assert rec is not None and rec.kind == "reinforcement" and rec.action == "pick"
+    assert [r.state for r in learner.splits] == sorted([near, near_holding])
+    assert all(r.pooled == tuple(sorted([near, near_holding])) for r in learner.splits)
+    assert "color(x)" in rec.rule and "red" in rec.rule, rec.rule
+    for holding, state in ((False, near), (True, near_holding)):
+        assert rep.label(snap(200, 50, "red", holding=holding)) == f"{state}:1"
+        assert rep.label(snap(200, 50, "blue", holding=holding)) == f"{state}:0"
+    assert learner.split_version == 1 and learner.split_parents[-1] == tuple(sorted([near, near_holding]))

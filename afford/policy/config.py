@@ -49,6 +49,10 @@ class SplitConfig(StrictModel):
     retry_growth: float = Field(1.25, ge=1, le=100, allow_inf_nan=False,
                                 description="re-examine a rejected (s, a, kind) once |E_{a,s}| "
                                             "grew by this factor; [1, 100]")
+    pooled: bool = Field(True, description="when no state has a split of its own, test an "
+                         "action's reward experiences pooled over every state where it both "
+                         "paid and did not, and split each state the symbol covers "
+                         "(afford.policy.splitter; test paper only)")
     max_splits: int = Field(8, ge=0, le=1000, description="upper bound on splits per run; "
                                                           "[0, 1000]")
     #: The split classifier's GA is small and plain: one population, no beam-search starts or
@@ -95,10 +99,12 @@ class GreedyConfig(StrictModel):
         description="act on a lower-confidence Q: value iteration on the mean reward minus "
                     "pessimism * (R_hi - R_lo) / sqrt(n(s, a)) (untried pairs 0, as the plain "
                     "Q); 0 = the plain Q of eq. 9; [0, 100]")
-    memory: Literal["none", "episode"] = Field(
+    memory: Literal["none", "stays", "episode"] = Field(
         "episode", description="none: the memoryless greedy policy of eq. 8; episode: each time "
-                            "a skill left the state as it was in this episode counts as one "
-                            "more experience of that pair (afford.policy.greedy)")
+                            "the episode came back to a state with nothing gained since it "
+                            "left it counts as one more experience of the skill it left with "
+                            "that stayed (afford.policy.greedy); stays: only a skill that left "
+                            "the state as it was at once (the rule before)")
 
 
 class LearningConfig(StrictModel):

@@ -21,7 +21,12 @@ docs/splitting.md compares them):
 
 If a classifier passes, s is split into ``s:0`` / ``s:1`` by it, the agent relabels every
 experience and re-plans. As E_{a,s} grows, the rule of each split is refit on all its
-experiences. Only the acquired representation splits.
+experiences. When no state has a split of its own, ``split.pooled`` tests an action's reward
+experiences pooled over the states where it both paid and did not, and splits each of them by
+the one symbol (:meth:`Splitter._pooled_split`). Only the acquired representation splits.
+
+Size: one class, because the two tests, the pooled test and the refits share its targets, units
+and examination bookkeeping.
 """
 
 from __future__ import annotations
@@ -60,6 +65,7 @@ class SplitRecord:
     refits: int = 0
     p_value: float | None = None  # the permutation test's p (test: paper)
     units: int | None = None  # target objects x episodes behind the coverage (test: paper)
+    pooled: tuple[str, ...] = ()  # the states one pooled test split together (split.pooled)
 
     def to_dict(self) -> dict[str, Any]:
         d = {"state": self.state, "action": self.action, "kind": self.kind, "rule": self.rule,
@@ -69,6 +75,8 @@ class SplitRecord:
         if self.p_value is not None:
             d["p_value"] = round(self.p_value, 4)
             d["units"] = self.units
+        if self.pooled:
+            d["pooled"] = list(self.pooled)
         return d
 
 
@@ -273,6 +281,8 @@ class Splitter:
                 if cand is not None and (best is None or cand.score > best.score):
                     best = cand
         if best is None:
+            if sc.pooled and sc.test == "paper":
+                return self._pooled_split(n)
             return None
         rec = best.rec
         self.rep.add_split(rec.state, best.rule_list)
@@ -282,21 +292,97 @@ class Splitter:
         self.agent.resplit((rec.state,))
         return rec
 
+    def _pooled_split(self, n: int) -> SplitRecord | None:
+        """One symbol for every state where an action's reward is mixed (``split.pooled``).
+
+        When no state has a split of its own, the reward experiences (eq. 14) of action a are
+        pooled over every state where a has both paid and not paid: the same symbol (the
+        object in front is a ball, say) often tells the outcomes apart in each of the states
+        the vocabulary aliases, and each holds too few experiences for the test alone (in
+        Fetch a pickup ends the episode, so 300 experiences give each of the four "object in
+        front" states 4-6 pickups). The pooled experiences pass the same test as one state's
+        (bipartition, one-test symbol over units, permutation test); then every such state
+        whose own experiences the symbol covers (``coverage``, both blocks present) is split
+        by it, one record each. Returns the first record. (Test ``paper`` only: the grouped
+        test's ablations keep the rule before.)
+        """
+        sc = self.agent.task.learning.split
+        by_action: dict[str, list[str]] = {}
+        for (s, a), idx in sorted(self.agent.pair_index.items()):
+            r = [self.agent.exps[i].reward for i in idx]
+            if max(r) - min(r) > sc.epsilon:
+                by_action.setdefault(a, []).append(s)
+        best: tuple[tuple[float, ...], str, list[str], RuleList, float, float, int] | None = None
+        for a, states in sorted(by_action.items()):
+            if len(states) < 2:
+                continue  # one state: its own test already ran
+            idx = sorted(i for s in states for i in self.agent.pair_index[(s, a)])
+            key = ("*" + ",".join(states), a, "reinforcement")
+            if len(idx) < sc.min_experiences or not self._due(key, len(idx), idx):
+                continue
+            self._examined[key] = (len(idx), {}, False)
+            bp = best_bipartition(self._targets("reinforcement", idx), sc.epsilon,
+                                  kind="reinforcement")
+            if bp is None or min(bp.sizes) < sc.min_block:
+                continue
+            y = (~bp.mask).astype(np.int64)
+            self._near = False
+            got = self._paper(idx, y)
+            if got is None:
+                continue
+            rl, coverage, p_value, units = got
+            pos = {i: j for j, i in enumerate(idx)}
+            covered = []
+            for s in states:
+                ids = self.agent.pair_index[(s, a)]
+                ys = y[[pos[i] for i in ids]]
+                pred = np.asarray(rl.predict(self.agent.X_src[ids])).astype(np.int64)
+                if ys.min() == ys.max() or pred.min() == pred.max():
+                    continue
+                if _unit_coverage(pred, ys, self._units_of(ids)) >= sc.coverage:
+                    covered.append(s)
+            if not covered:
+                continue
+            score = (round(coverage, 2), -p_value, float(len(covered)), -bp.sum_var)
+            if best is None or score > best[0]:
+                best = (score, a, covered, rl, coverage, p_value, units)
+        if best is None:
+            return None
+        _, a, covered, rl, coverage, p_value, units = best
+        covered = covered[:max(0, sc.max_splits - len(self.splits))]
+        if not covered:
+            return None
+        together = sum(len(self.agent.pair_index[(s, a)]) for s in covered)
+        for s in covered:
+            ids = self.agent.pair_index[(s, a)]
+            n1 = int(np.sum(np.asarray(rl.predict(self.agent.X_src[ids])) == 1))
+            self.rep.add_split(s, rl)
+            self.splits.append(SplitRecord(
+                state=s, action=a, kind="reinforcement", rule="; ".join(rl.lines()),
+                coverage=coverage, experience=n, children=(f"{s}:0", f"{s}:1"),
+                sizes=(len(ids) - n1, n1), rule_data=rl.to_dict(), p_value=p_value, units=units,
+                pooled=tuple(covered)))
+            self._fitted[len(self.splits) - 1] = together  # refit on all of them (_parent_count)
+        self._examined.clear()
+        self.agent.resplit(tuple(covered))
+        return self.splits[-len(covered)]
+
     def _parent_experiences(self, rec: SplitRecord) -> list[int]:
         """E_{a,s} of a split's parent state: every experience of its action now labelled by
-        one of the parent's descendants (splits only add suffixes)."""
-        prefix = rec.state + ":"
+        one of the parent's descendants (splits only add suffixes); for a pooled split, of
+        every state it was made in together."""
+        prefixes = tuple(s + ":" for s in (rec.pooled or (rec.state,)))
         idx: list[int] = []
         for (s, a), ids in self.agent.pair_index.items():
-            if a == rec.action and s.startswith(prefix):
+            if a == rec.action and s.startswith(prefixes):
                 idx.extend(ids)
         idx.sort()
         return idx
 
     def _parent_count(self, rec: SplitRecord) -> int:
-        prefix = rec.state + ":"
+        prefixes = tuple(s + ":" for s in (rec.pooled or (rec.state,)))
         return sum(len(ids) for (s, a), ids in self.agent.pair_index.items()
-                   if a == rec.action and s.startswith(prefix))
+                   if a == rec.action and s.startswith(prefixes))
 
     def refine_splits(self) -> bool:
         """Refit the classifier of every split on all experiences it now covers.

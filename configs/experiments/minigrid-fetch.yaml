@@ -23,12 +23,14 @@ tasks:                               # task configs learned over the same condit
   - ../tasks/ablations/minigrid-fetch-rmax.yaml   # ablation: what Fetch shipped before the one default learner (rmax + grouped split test, plain greedy)
   - ../tasks/ablations/minigrid-fetch-beta.yaml   # ablation: the one default learner with its earlier reward prior, Beta(1, 1)
   - ../tasks/ablations/minigrid-fetch-memoryless.yaml   # ablation: the one default learner with the memoryless greedy policy (greedy.memory: none)
+  - ../tasks/ablations/minigrid-fetch-unpooled.yaml     # ablation: the one default learner testing each state's pick experiences alone (split.pooled: false)
 
 reference:                           # per task name: representation whose mean final return is the 95% target
   minigrid-fetch: best               # no hand-designed optimum: the best representation's mean final return
   minigrid-fetch-rmax: best          # the same
   minigrid-fetch-beta: best          # the same
   minigrid-fetch-memoryless: best    # the same
+  minigrid-fetch-unpooled: best      # the same
 
 expected_splits:                     # per task name: the split the task is built to need; summary.md counts the seeds that made it
   minigrid-fetch:                    # the learned vocabulary says pick will succeed, not whether x is a ball
@@ -44,6 +46,10 @@ expected_splits:                     # per task name: the split the task is buil
     kind: reinforcement              # as above
     feature: type                    # as above
   minigrid-fetch-memoryless:         # the same split
+    action: pick                     # as above
+    kind: reinforcement              # as above
+    feature: type                    # as above
+  minigrid-fetch-unpooled:           # the same split
     action: pick                     # as above
     kind: reinforcement              # as above
     feature: type                    # as above

@@ -19,4 +19,4 @@ evaluation:                    # Figure 4: greedy policy on fixed episodes that 
   seed: 1000000                # base seed of the evaluation layouts (distinct from training seeds)
 
 learning:                      # how the agent learns is the one default, configs/learner.yaml; a task sets only its budget
-  experiences: 1000            # task experiences per run; measured with the one default learner (12 seeds, 30 layouts): greedy success 0.903 at 1000, 10 of 12 seeds >= 90%, first >= 90% at a median of 525 (docs/minigrid.md, "One learner")
+  experiences: 1000            # task experiences per run; measured with the one default learner (bench/greedy_memory.py, 16 seeds, 100 layouts): greedy success 0.988 at 1000, 16 of 16 seeds >= 90%, first >= 90% at a median of 162 (docs/minigrid.md, "One learner")
