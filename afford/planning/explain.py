@@ -101,7 +101,7 @@ def explain_splits(rows: Rows, vocab: Any, examples: int) -> list[dict[str, Any]
                     "rule": rec.get("rule"), "coverage": rec.get("coverage"),
                     "p_value": rec.get("p_value"), "units": rec.get("units"),
                     "refits": rec.get("refits"), "experience": made_at,
-                    "made_at": made, "sides": sides})
+                    "made_at": made, "sides": sides, "pooled": rec.get("pooled", [])})
     return out
 
 
@@ -161,7 +161,9 @@ def text(data: dict[str, Any]) -> str:
         p = "-" if s["p_value"] is None else s["p_value"]
         out.append(f"split {s['split']} ({s['symbol']}): {s['state']} by {s['action']} "
                    f"({s['kind']}) at experience {s['experience']} {_pos([s['made_at']]) if s['made_at'] else ''}: "
-                   f"{s['rule']}; coverage {s['coverage']}, p {p}, units {s['units']}")
+                   f"{s['rule']}; coverage {s['coverage']}, p {p}, units {s['units']}"
+                   + (f" (tested pooled over {len(s['pooled'])} states: "
+                      f"{', '.join(s['pooled'])})" if s.get("pooled") else ""))
         for label, side in s["sides"].items():
             out.append(f"  {label}: {side['experiences']} experiences, {side['units']} units; "
                        f"e.g. {_pos(side['examples'])}")
