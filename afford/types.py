@@ -25,8 +25,8 @@ FloatArray = np.ndarray  # 1-D or 2-D float64 arrays
 Rng = np.random.Generator
 #: A world's decoder of logged snapshots (``Snapshot.to_dict`` inverted).
 SnapshotDecoder = Callable[[JSONDict], Any]
-#: One greedy decision of an evaluation episode: (internal state, the skills that left it as it
-#: was earlier in the episode, one entry each time, sorted; the action taken)
+#: One greedy decision of an evaluation episode: (internal state, the skills the episode left it
+#: with earlier and came back with nothing gained, one entry each time, sorted; the action taken)
 #: (afford.policy.greedy.GreedyPolicy).
 GreedyChoice = tuple[str, tuple[str, ...], str]
 

@@ -163,7 +163,7 @@ def text(data: dict[str, Any]) -> str:
                    f"({s['kind']}) at experience {s['experience']} {_pos([s['made_at']]) if s['made_at'] else ''}: "
                    f"{s['rule']}; coverage {s['coverage']}, p {p}, units {s['units']}"
                    + (f" (tested pooled over {len(s['pooled'])} states: "
-                      f"{', '.join(s['pooled'])})" if s.get("pooled") else ""))
+                      f"{', '.join(s['pooled'])})" if s["pooled"] else ""))
         for label, side in s["sides"].items():
             out.append(f"  {label}: {side['experiences']} experiences, {side['units']} units; "
                        f"e.g. {_pos(side['examples'])}")

@@ -103,10 +103,13 @@ class GreedyPolicy:
             now = len(self.choices)
             while len(self._gain) <= now:  # steps nobody reported: no reward
                 self._gain.append(self._gain[-1])
-            # where the episode was in this state last (stays: only the step before)
-            last = now - 1 if self.memory == "stays" else self._last.get(state)
-            if (last is not None and last >= 0 and self.choices[last][0] == state
-                    and (self.memory == "stays" or self._gain[now] - self._gain[last] <= 0)):
+            if self.memory == "stays":  # only the step before, whatever it paid
+                came_back = now > 0 and self.choices[now - 1][0] == state
+                last = now - 1
+            else:  # the latest visit here, if nothing was gained since
+                last = self._last.get(state, -1)
+                came_back = last >= 0 and self._gain[now] - self._gain[last] <= 0
+            if came_back:
                 self._stayed[state] = self._stayed.get(state, ()) + (self.choices[last][2],)
             self._last[state] = now
             context = tuple(sorted(self._stayed.get(state, ())))

@@ -114,6 +114,15 @@ class Splitter:
         return value_targets([self.agent.dest_labels[i] for i in idx], self.agent.Q,
                              [self.agent.exps[i].terminated for i in idx], default=0.0)
 
+    def _blocks(self, kind: str, idx: list[int]) -> tuple[Bipartition, np.ndarray] | None:
+        """The bipartition of E_{a,s}'s targets (eq. 13 / 14) and its labels (1 = the higher
+        block), or None when no gap exceeds epsilon or a block is below ``min_block``."""
+        sc = self.agent.task.learning.split
+        bp = best_bipartition(self._targets(kind, idx), sc.epsilon, kind=kind)
+        if bp is None or min(bp.sizes) < sc.min_block:
+            return None
+        return bp, (~bp.mask).astype(np.int64)
+
     def _units(self, idx: list[int], y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Collapse E_{a,s} to units: one per (episode, target object of the source snapshot).
 
@@ -238,10 +247,10 @@ class Splitter:
         sc = self.agent.task.learning.split
         self._examined[(s, a, kind)] = (len(idx), self._dest_values(idx)
                                         if kind == "value" else {}, False)
-        bp = best_bipartition(self._targets(kind, idx), sc.epsilon, kind=kind)
-        if bp is None or min(bp.sizes) < sc.min_block:
+        blocks = self._blocks(kind, idx)
+        if blocks is None:
             return None
-        y = (~bp.mask).astype(np.int64)  # 1 = the higher block
+        bp, y = blocks
         p_value: float | None = None
         units: int | None = None
         if sc.test == "paper":
@@ -321,12 +330,10 @@ class Splitter:
             if len(idx) < sc.min_experiences or not self._due(key, len(idx), idx):
                 continue
             self._examined[key] = (len(idx), {}, False)
-            bp = best_bipartition(self._targets("reinforcement", idx), sc.epsilon,
-                                  kind="reinforcement")
-            if bp is None or min(bp.sizes) < sc.min_block:
+            blocks = self._blocks("reinforcement", idx)
+            if blocks is None:
                 continue
-            y = (~bp.mask).astype(np.int64)
-            self._near = False
+            bp, y = blocks
             got = self._paper(idx, y)
             if got is None:
                 continue
@@ -367,22 +374,20 @@ class Splitter:
         self.agent.resplit(tuple(covered))
         return self.splits[-len(covered)]
 
-    def _parent_experiences(self, rec: SplitRecord) -> list[int]:
-        """E_{a,s} of a split's parent state: every experience of its action now labelled by
-        one of the parent's descendants (splits only add suffixes); for a pooled split, of
-        every state it was made in together."""
+    def _parent_pairs(self, rec: SplitRecord) -> list[list[int]]:
+        """The experience lists of a split's action in every state now descended from its
+        parent (splits only add suffixes); for a pooled split, from every state it was made in
+        together."""
         prefixes = tuple(s + ":" for s in (rec.pooled or (rec.state,)))
-        idx: list[int] = []
-        for (s, a), ids in self.agent.pair_index.items():
-            if a == rec.action and s.startswith(prefixes):
-                idx.extend(ids)
-        idx.sort()
-        return idx
+        return [ids for (s, a), ids in self.agent.pair_index.items()
+                if a == rec.action and s.startswith(prefixes)]
+
+    def _parent_experiences(self, rec: SplitRecord) -> list[int]:
+        """E_{a,s} of a split's parent state (:meth:`_parent_pairs`), in log order."""
+        return sorted(i for ids in self._parent_pairs(rec) for i in ids)
 
     def _parent_count(self, rec: SplitRecord) -> int:
-        prefixes = tuple(s + ":" for s in (rec.pooled or (rec.state,)))
-        return sum(len(ids) for (s, a), ids in self.agent.pair_index.items()
-                   if a == rec.action and s.startswith(prefixes))
+        return sum(len(ids) for ids in self._parent_pairs(rec))
 
     def refine_splits(self) -> bool:
         """Refit the classifier of every split on all experiences it now covers.
@@ -401,10 +406,10 @@ class Splitter:
                 continue
             idx = self._parent_experiences(rec)
             self._fitted[i] = len(idx)
-            bp = best_bipartition(self._targets(rec.kind, idx), sc.epsilon, kind=rec.kind)
-            if bp is None or min(bp.sizes) < sc.min_block:
+            blocks = self._blocks(rec.kind, idx)
+            if blocks is None:
                 continue
-            y = (~bp.mask).astype(np.int64)
+            y = blocks[1]
             one_test = rec.rule_data.get("rules") is not None and \
                 len(rec.rule_data["rules"]) == 1 and len(rec.rule_data["rules"][0]["tests"]) == 1
             if sc.test == "paper" and one_test:
