@@ -29,7 +29,7 @@ run is replaced whole only with ``force``).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +79,7 @@ class TrainResult:
     seconds_learn: float = 0.0
     seconds_eval: float = 0.0
     agent: Agent | None = None  # the final agent (labels, Q): re-evaluate or inspect it
+    merged: list[SplitRecord] = field(default_factory=list)  # provisional splits merged back
 
 
 def check_representation(spec: str, world_cfg: Any, conditions: Path | None) -> Representation:
@@ -144,8 +145,9 @@ class _Learn(SinkBase):
         agent.plan()
         relabelled = False
         if self.splitter is not None and self.n % self.task.learning.split.every == 0:
+            merged = self.splitter.review_provisional(self.n)
             relabelled = (self.splitter.search_split(self.n) is not None
-                          or self.splitter.refine_splits())
+                          or self.splitter.refine_splits() or merged)
         # after a split the destination's label may have changed: label it afresh
         self.policy.cached = None if relabelled else (exp.dest, dest_label, xd)
         self.timer[0] += time.perf_counter() - t0
@@ -251,6 +253,7 @@ def _train(world: Any, task: TaskConfig, run_dir: Path, rep: Representation,
 
     result = TrainResult(run_dir=run_dir, representation=rep.name, curve=curve,
                          splits=splitter.splits if splitter is not None else [], Q=agent.Q,
+                         merged=splitter.merged if splitter is not None else [],
                          model=agent.model, seconds_sim=t_sim, seconds_learn=t_learn[0],
                          seconds_eval=t_eval, agent=agent)
     _write_outputs(result, agent, task, run_dir)
@@ -305,6 +308,7 @@ def _write_outputs(result: TrainResult, agent: Agent, task: TaskConfig, run_dir:
                    for s in states],
         "transitions": transitions,
         "splits": [r.to_dict() for r in result.splits],
+        **({"merged_splits": [r.to_dict() for r in result.merged]} if result.merged else {}),
         "timing": {"simulation_s": round(result.seconds_sim, 4),
                    "learning_s": round(result.seconds_learn, 4),
                    "evaluation_s": round(result.seconds_eval, 4)},
@@ -323,7 +327,10 @@ def summary_table(result: TrainResult) -> Table:
               f"{last.eval_return:.3f}  (95% CI {last.eval_ci_low:.3f} .. {last.eval_ci_high:.3f})")
     t.add_row("splits", str(len(result.splits)))
     for r in result.splits:
-        t.add_row(f"  split @{r.experience}",
+        t.add_row(f"  split @{r.experience}" + (" (provisional)" if r.provisional else ""),
                   f"{r.state} by {r.action} ({r.kind}, coverage {r.coverage:.2f}): {r.rule}")
+    for r in result.merged:
+        t.add_row(f"  merged back @{r.merged}",
+                  f"{r.state} by {r.action} (made @{r.experience}, provisional): {r.rule}")
     t.add_row("run folder", str(result.run_dir))
     return t

@@ -690,3 +690,45 @@ def test_pooled_reward_split_over_aliased_states(rep: AcquiredRepresentation, po
         assert rep.label(snap(200, 50, "red", holding=holding)) == f"{state}:1"
         assert rep.label(snap(200, 50, "blue", holding=holding)) == f"{state}:0"
     assert learner.split_version == 1 and learner.split_parents[-1] == tuple(sorted([near, near_holding]))
+
+
+@pytest.mark.parametrize("then", ["off", "confirmed", "merged"])
+def test_provisional_split_is_confirmed_or_merged_back(rep: AcquiredRepresentation,
+                                                       then: str) -> None:
+    """pick pays +1 for red in NEAR, one episode (one unit) each: 3 red of 8 units can give p
+    no lower than 2 / C(8, 3) = 0.036, so alpha 0.01 cannot split yet; ``provisional_alpha``
+    0.1 splits at once. Two more episodes that keep the colour rule confirm it (p <= 0.01 at
+    10 units, 5 red); two where red does not pay merge it back."""
+    task = TrainConfig(rewards=[{"event": "picked", "color": "red", "reward": 1.0}])
+    task.learning.split.provisional_alpha = 0.0 if then == "off" else 0.1
+    learner = Learner(rep, task, np.random.default_rng(3))
+
+    def pick(ep: int, color: str, reward: float) -> None:
+        feed(learner, exp(ep, 0, "pick", reward, snap(200.0, 50.0, color),
+                          snap(None, holding=True, color=color), terminated=True))
+
+    for ep, c in enumerate(["red", "green", "red", "blue", "yellow", "red", "green", "blue"]):
+        pick(ep, c, float(c == "red"))
+    learner.plan()
+    near = rep.label(snap(200, 50))
+    rec = learner.search_split(8)
+    if then == "off":
+        assert rec is None and learner.splits == []
+        return
+    assert rec is not None and rec.provisional and rec.action == "pick"
+    assert rec.p_value is not None and 0.01 < rec.p_value <= 0.1 and "red" in rec.rule
+    assert rep.label(snap(200, 50, "red")) == f"{near}:1"
+    for ep, c in ((8, "red"), (9, "red")):
+        pick(ep, c, 1.0 if then == "confirmed" else 0.0)
+    learner.plan()
+    assert learner.splitter is not None
+    changed = learner.splitter.review_provisional(10)
+    if then == "confirmed":
+        assert not changed and not rec.provisional and rec.confirmed == 10
+        assert rec.p_value is not None and rec.p_value <= 0.01
+        assert learner.splits == [rec] and learner.splitter.merged == []
+        return
+    assert changed and learner.splits == [] and rep.splits == []
+    assert learner.splitter.merged == [rec] and rec.merged == 10 and not rec.provisional
+    assert rep.label(snap(200, 50, "red")) == near  # the parent state again
+    assert learner.search_split(10) is None  # not examined again before it grows

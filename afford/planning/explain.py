@@ -101,7 +101,9 @@ def explain_splits(rows: Rows, vocab: Any, examples: int) -> list[dict[str, Any]
                     "rule": rec.get("rule"), "coverage": rec.get("coverage"),
                     "p_value": rec.get("p_value"), "units": rec.get("units"),
                     "refits": rec.get("refits"), "experience": made_at,
-                    "made_at": made, "sides": sides, "pooled": rec.get("pooled", [])})
+                    "made_at": made, "sides": sides, "pooled": rec.get("pooled", []),
+                    "provisional": bool(rec.get("provisional", False)),
+                    "confirmed": rec.get("confirmed")})
     return out
 
 
@@ -163,7 +165,10 @@ def text(data: dict[str, Any]) -> str:
                    f"({s['kind']}) at experience {s['experience']} {_pos([s['made_at']]) if s['made_at'] else ''}: "
                    f"{s['rule']}; coverage {s['coverage']}, p {p}, units {s['units']}"
                    + (f" (tested pooled over {len(s['pooled'])} states: "
-                      f"{', '.join(s['pooled'])})" if s["pooled"] else ""))
+                      f"{', '.join(s['pooled'])})" if s["pooled"] else "")
+                   + ("; provisional (p above alpha, not yet confirmed)" if s["provisional"]
+                      else f"; provisional until experience {s['confirmed']}"
+                      if s["confirmed"] is not None else ""))
         for label, side in s["sides"].items():
             out.append(f"  {label}: {side['experiences']} experiences, {side['units']} units; "
                        f"e.g. {_pos(side['examples'])}")

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from afford.conditions.gaconfig import GAConfig
-from afford.config import StrictModel
+from afford.config import StrictModel, key_error
 from afford.constants import MAX_TASK_EXPERIENCES
 
 
@@ -38,6 +38,12 @@ class SplitConfig(StrictModel):
     permutations: int = Field(999, ge=19, le=100_000,
                               description="test paper: permutations of the test (p >= 1 / "
                                           "(permutations + 1)); [19, 100000]")
+    provisional_alpha: float = Field(
+        0.05, ge=0, lt=1, allow_inf_nan=False,
+        description="test paper: a covered symbol with alpha < p <= provisional_alpha is split "
+                    "provisionally (the agent acts on it) and tested again as its parent's "
+                    "experiences grow: confirmed at p <= alpha, merged back when it no longer "
+                    "passes; 0: off; [0, 1)")
     grow: bool = Field(True, description="test paper: try the GA's larger rule list when the "
                                          "one-test symbol is significant but short of coverage")
     coverage: float = Field(0.85, gt=0.5, le=1, allow_inf_nan=False,
@@ -55,6 +61,13 @@ class SplitConfig(StrictModel):
                          "(afford.policy.splitter; test paper only)")
     max_splits: int = Field(8, ge=0, le=1000, description="upper bound on splits per run; "
                                                           "[0, 1000]")
+
+    @model_validator(mode="after")
+    def _provisional_above_alpha(self) -> SplitConfig:
+        if 0 < self.provisional_alpha <= self.alpha:
+            raise key_error("provisional_alpha", f"expected 0 (off) or a level above alpha "
+                                                 f"({self.alpha:g}), got {self.provisional_alpha:g}")
+        return self
     #: The split classifier's GA is small and plain: one population, no beam-search starts or
     #: relational tests, no significance rule, one-point crossover (the rule learner's search
     #: before issue 14). Its own choice, not GAConfig's defaults: every figure of

@@ -23,10 +23,13 @@ If a classifier passes, s is split into ``s:0`` / ``s:1`` by it, the agent relab
 experience and re-plans. As E_{a,s} grows, the rule of each split is refit on all its
 experiences. When no state has a split of its own, ``split.pooled`` tests an action's reward
 experiences pooled over the states where it both paid and did not, and splits each of them by
-the one symbol (:meth:`Splitter._pooled_split`). Only the acquired representation splits.
+the one symbol (:meth:`Splitter._pooled_split`). With ``split.provisional_alpha`` a covered
+symbol short of significance is split provisionally, tested again as its parent's experiences
+grow, and confirmed or merged back (:meth:`Splitter.review_provisional`). Only the acquired
+representation splits.
 
-Size: one class, because the two tests, the pooled test and the refits share its targets, units
-and examination bookkeeping.
+Size: one class, because the two tests, the pooled test, the refits and the provisional reviews
+share its targets, units and examination bookkeeping.
 """
 
 from __future__ import annotations
@@ -66,6 +69,9 @@ class SplitRecord:
     p_value: float | None = None  # the permutation test's p (test: paper)
     units: int | None = None  # target objects x episodes behind the coverage (test: paper)
     pooled: tuple[str, ...] = ()  # the states one pooled test split together (split.pooled)
+    provisional: bool = False  # made at alpha < p <= provisional_alpha, not yet confirmed
+    confirmed: int | None = None  # experience at which a provisional split reached p <= alpha
+    merged: int | None = None  # experience at which a provisional split was merged back
 
     def to_dict(self) -> dict[str, Any]:
         d = {"state": self.state, "action": self.action, "kind": self.kind, "rule": self.rule,
@@ -77,6 +83,10 @@ class SplitRecord:
             d["units"] = self.units
         if self.pooled:
             d["pooled"] = list(self.pooled)
+        if self.provisional or self.confirmed is not None or self.merged is not None:
+            d["provisional"] = self.provisional
+            d["confirmed"] = self.confirmed
+            d["merged"] = self.merged
         return d
 
 
@@ -100,11 +110,13 @@ class Splitter:
         # the splitter's own stream (spawned: drawing from it never moves the agent's)
         self.rng: np.random.Generator = agent.rng.spawn(1)[0]
         self.splits: list[SplitRecord] = []
+        self.merged: list[SplitRecord] = []  # provisional splits merged back (split.provisional_alpha)
         # (s, a, kind) -> (|E_{a,s}|, destination values, near miss) when last examined
         self._examined: dict[tuple[str, str, str], tuple[int, dict[str, float], bool]] = {}
         self._near = False  # the last examination failed only on significance
         self._v_now: dict[str, float] = {}  # max_b Q(d, b) per state, at the current search
         self._fitted: dict[int, int] = {}  # split index -> |E| when its classifier was fitted
+        self._checked: dict[str, int] = {}  # provisional split's state -> |E| when last tested
 
     # -- targets, units ---------------------------------------------------------------------
     def _targets(self, kind: str, idx: list[int]) -> np.ndarray:
@@ -143,9 +155,11 @@ class Splitter:
         return RuleList((Rule((test,), s.label),), 1 - s.label, self.space)
 
     # -- the two coverage tests -------------------------------------------------------------
-    def _paper(self, idx: list[int], y: np.ndarray
+    def _paper(self, idx: list[int], y: np.ndarray, provisional: bool = False
                ) -> tuple[RuleList, float, float, int] | None:
-        """One-test symbol, in-sample on units, with the permutation test (see the module)."""
+        """One-test symbol, in-sample on units, with the permutation test (see the module).
+        With ``provisional``, a covered one-test symbol also passes at alpha < p <=
+        ``provisional_alpha`` (the caller tells the two apart by p)."""
         sc = self.agent.task.learning.split
         Xu, share, count = self._units(idx, y)
         best, stump = best_stumps(Xu, share[None, :], count, self.kinds, sc.min_block)
@@ -155,10 +169,17 @@ class Splitter:
         halfway = 0.5 + (sc.coverage - 0.5) / 2.0
         if cov < (sc.coverage if not sc.grow else halfway):
             return None  # cheap rejection: no permutations, no GA
+        level = max(sc.alpha, sc.provisional_alpha) if provisional else sc.alpha
         p = permutation_p_value(Xu, share, count, self.kinds, sc.min_block, cov,
-                                sc.permutations, self.rng, alpha=sc.alpha)
+                                sc.permutations, self.rng, alpha=level)
         if p > sc.alpha:
             self._near = cov >= sc.coverage
+            # a provisional split also needs min_block units of each block: the permutation
+            # test alone lets one object seen in one episode (a unit of many experiences among
+            # units of one) stand for a block at p < 0.05
+            mass = min(float(share.sum()), float((1.0 - share).sum()))
+            if p <= level and cov >= sc.coverage and mass >= sc.min_block:
+                return self._stump_rule(stump), cov, p, len(share)
             return None
         if cov >= sc.coverage:
             return self._stump_rule(stump), cov, p, len(share)
@@ -242,8 +263,8 @@ class Splitter:
         v_now = self._v_now
         return any(abs(v_now.get(d, 0.0) - v) > sc.epsilon for d, v in last[1].items())
 
-    def _examine(self, s: str, a: str, kind: str, idx: list[int], n: int
-                 ) -> _Candidate | None:
+    def _examine(self, s: str, a: str, kind: str, idx: list[int], n: int,
+                 provisional: bool = False) -> _Candidate | None:
         sc = self.agent.task.learning.split
         self._examined[(s, a, kind)] = (len(idx), self._dest_values(idx)
                                         if kind == "value" else {}, False)
@@ -255,7 +276,7 @@ class Splitter:
         units: int | None = None
         if sc.test == "paper":
             self._near = False
-            got = self._paper(idx, y)
+            got = self._paper(idx, y, provisional)
             if got is None:
                 if self._near:
                     self._examined[(s, a, kind)] = (*self._examined[(s, a, kind)][:2], True)
@@ -270,7 +291,7 @@ class Splitter:
         rec = SplitRecord(state=s, action=a, kind=kind, rule="; ".join(rl.lines()),
                           coverage=coverage, experience=n, children=(f"{s}:0", f"{s}:1"),
                           sizes=(len(idx) - n1, n1), rule_data=rl.to_dict(), p_value=p_value,
-                          units=units)
+                          units=units, provisional=p_value is not None and p_value > sc.alpha)
         return _Candidate(rec, rl, _score(rec, bp))
 
     # -- search and refits ------------------------------------------------------------------
@@ -280,13 +301,17 @@ class Splitter:
             return None
         best: _Candidate | None = None
         self._v_now = {d: float(np.max(row)) for d, row in self.agent.Q.items()}
+        # one provisional split at a time, and its children wait until it is confirmed
+        open_ = [r for r in self.splits if r.provisional]
+        held = tuple(c for r in open_ for c in r.children)
+        provisional = sc.test == "paper" and sc.provisional_alpha > sc.alpha and not open_
         for (s, a), idx in sorted(self.agent.pair_index.items()):
-            if len(idx) < sc.min_experiences:
+            if len(idx) < sc.min_experiences or (held and s.startswith(held)):
                 continue
             for kind in ("reinforcement", "value"):
                 if not self._due((s, a, kind), len(idx), idx):
                     continue
-                cand = self._examine(s, a, kind, idx, n)
+                cand = self._examine(s, a, kind, idx, n, provisional)
                 if cand is not None and (best is None or cand.score > best.score):
                     best = cand
         if best is None:
@@ -297,6 +322,8 @@ class Splitter:
         self.rep.add_split(rec.state, best.rule_list)
         self.splits.append(rec)
         self._fitted[len(self.splits) - 1] = len(self.agent.pair_index[(rec.state, rec.action)])
+        if rec.provisional:
+            self._checked[rec.state] = self._fitted[len(self.splits) - 1]
         self._examined.clear()
         self.agent.resplit((rec.state,))
         return rec
@@ -374,6 +401,45 @@ class Splitter:
         self.agent.resplit(tuple(covered))
         return self.splits[-len(covered)]
 
+    def review_provisional(self, n: int) -> bool:
+        """Test each provisional split again (``split.provisional_alpha``); returns whether the
+        labels changed.
+
+        A split made at alpha < p <= ``provisional_alpha`` is acted on at once, and tested again
+        on all of its parent's experiences each time they grew by ``retry_growth``: the same
+        bipartition (eq. 13 / 14) and one-test search over units as when it was made. At p <=
+        ``alpha`` it is confirmed and stays for good; when no covered symbol reaches
+        ``provisional_alpha`` any more it is merged back: the split is removed, every
+        experience relabelled, and the pair is examined again only after it grew once more.
+        Otherwise it stays provisional.
+        """
+        sc = self.agent.task.learning.split
+        for i, rec in enumerate(self.splits):
+            if not rec.provisional:
+                continue
+            count = self._parent_count(rec)
+            if count < self._checked[rec.state] * sc.retry_growth:
+                continue
+            self._checked[rec.state] = count
+            idx = self._parent_experiences(rec)
+            blocks = self._blocks(rec.kind, idx)
+            got = self._paper(idx, blocks[1], provisional=True) if blocks is not None else None
+            if got is not None:
+                rec.p_value, rec.units = got[2], got[3]
+                if got[2] <= sc.alpha:
+                    rec.provisional, rec.confirmed = False, n
+                continue
+            self.rep.remove_split(i)
+            del self.splits[i]
+            self._fitted = {j - (j > i): c for j, c in self._fitted.items() if j != i}
+            rec.provisional, rec.merged = False, n
+            self.merged.append(rec)
+            self._examined.clear()
+            self._examined[(rec.state, rec.action, rec.kind)] = (count, {}, False)
+            self.agent.resplit((rec.state,))
+            return True  # one provisional split at a time (search_split)
+        return False
+
     def _parent_pairs(self, rec: SplitRecord) -> list[list[int]]:
         """The experience lists of a split's action in every state now descended from its
         parent (splits only add suffixes); for a pooled split, from every state it was made in
@@ -438,13 +504,14 @@ class Splitter:
 
 
 def _score(rec: SplitRecord, bp: Bipartition) -> tuple[float, ...]:
-    """The order of candidates found in one search (documented in docs/splitting.md): higher
-    coverage rounded to 0.01 first; then the smaller p-value (test paper); then reinforcement
+    """The order of candidates found in one search (documented in docs/splitting.md): a
+    significant one (p <= alpha) before a provisional one; then higher coverage rounded to 0.01;
+    then the smaller p-value (test paper); then reinforcement
     splits before value splits (eq. 14: the immediate outcome differs); then the smaller sum of
     the blocks' variances (the tighter bipartition)."""
     p = rec.p_value if rec.p_value is not None else 0.0
-    return (round(rec.coverage, 2), -p, 1.0 if rec.kind == "reinforcement" else 0.0,
-            -bp.sum_var)
+    return (0.0 if rec.provisional else 1.0, round(rec.coverage, 2), -p,
+            1.0 if rec.kind == "reinforcement" else 0.0, -bp.sum_var)
 
 
 def _balanced(pred: np.ndarray, y: np.ndarray) -> float:

@@ -100,6 +100,10 @@ class AcquiredRepresentation(Representation):
         self.splits.append((state, rule_list))
         return f"{state}:0", f"{state}:1"
 
+    def remove_split(self, i: int) -> None:
+        """Undo split ``i`` (its children were not split again: the splitter's rule)."""
+        del self.splits[i]
+
     def replace_split(self, i: int, rule_list: Any) -> None:
         self.splits[i] = (self.splits[i][0], rule_list)
 

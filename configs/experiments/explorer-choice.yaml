@@ -1,10 +1,11 @@
 # Which explorer forage-red and forage-circle ship (picked by measurement over 16 seeds, every
 # representation of a task exploring alike), and the foraging tasks with the memoryless greedy
-# policy (greedy.memory: none) next to the default. Each task runs twice: as shipped (explorer:
-# posterior, epsilon 0, split.test: paper, as forage) and with the settings it shipped before
-# (configs/tasks/ablations/*-rmax.yaml: explorer rmax with its bonus and epsilon, split.test
-# grouped). Run: afford experiment configs/experiments/explorer-choice.yaml (258 jobs, 150 s on
-# 2 cores). The same conditions as the paper experiment (a 2000-experience random log).
+# policy (greedy.memory: none) and forage without provisional splits next to the default. Each
+# task runs as shipped (explorer: posterior, epsilon 0, split.test: paper, as forage) and with
+# the settings it shipped before (configs/tasks/ablations/*-rmax.yaml: explorer rmax with its
+# bonus and epsilon, split.test grouped). Run: afford experiment
+# configs/experiments/explorer-choice.yaml (16 seeds x 12 tasks x 4 representations). The same
+# conditions as the paper experiment (a 2000-experience random log).
 name: explorer-choice                # label of the experiment (summary title)
 
 world: ../world/foraging.yaml        # world of the exploration run and of every train-policy run
@@ -29,12 +30,14 @@ tasks:                               # each task as shipped and as its posterior
   - ../tasks/ablations/forage-circle-beta.yaml     # the same for forage-circle
   - ../tasks/forage.yaml                          # the paper's task, next to its ablation below
   - ../tasks/ablations/forage-memoryless.yaml     # ablation: the one default learner with the memoryless greedy policy (greedy.memory: none)
+  - ../tasks/ablations/forage-proven.yaml         # ablation: the one default learner without provisional splits (split.provisional_alpha: 0)
   - ../tasks/ablations/forage-red-memoryless.yaml # the same for forage-red
   - ../tasks/ablations/forage-circle-memoryless.yaml  # the same for forage-circle
 
 reference:                           # every other task's 95% target is its best representation's mean final return
   forage: expert                     # as paper.yaml: the hand-designed expert space
   forage-memoryless: expert          # the same
+  forage-proven: expert              # the same
 
 expected_splits:                     # as paper.yaml: the split each task is built to need
   forage-red: {action: pick, kind: reinforcement, feature: color}            # the colour split by pick's reward
@@ -46,6 +49,7 @@ expected_splits:                     # as paper.yaml: the split each task is bui
   forage-circle-beta: {feature: shape}                                       # the same
   forage: {action: goto, kind: value, feature: size}                         # as paper.yaml: the size split by goto
   forage-memoryless: {action: goto, kind: value, feature: size}              # the same
+  forage-proven: {action: goto, kind: value, feature: size}                  # the same
   forage-red-memoryless: {action: pick, kind: reinforcement, feature: color} # as forage-red
   forage-circle-memoryless: {feature: shape}                                 # as forage-circle
 
