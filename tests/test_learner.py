@@ -732,3 +732,21 @@ def test_provisional_split_is_confirmed_or_merged_back(rep: AcquiredRepresentati
     assert learner.splitter.merged == [rec] and rec.merged == 10 and not rec.provisional
     assert rep.label(snap(200, 50, "red")) == near  # the parent state again
     assert learner.search_split(10) is None  # not examined again before it grows
+
+
+def test_pooled_split_leaves_states_below_a_provisional_split_alone(
+        rep: AcquiredRepresentation) -> None:
+    """The pooled test (as in the test above) skips the states below a provisional split: a
+    merge must be able to undo it without leaving splits of its children behind."""
+    task = TrainConfig(rewards=[{"event": "picked", "color": "red", "reward": 1.0}])
+    learner = Learner(rep, task, np.random.default_rng(3))
+    colors = ["red", "green", "red", "blue", "yellow", "red", "green"]
+    for ep, (holding, c) in enumerate((h, c) for h in (False, True) for c in colors):
+        feed(learner, exp(ep, 0, "pick", float(c == "red"), snap(200.0, 50.0, c, holding=holding),
+                          snap(None, holding=True, color=c), terminated=True))
+    learner.plan()
+    assert learner.splitter is not None
+    near = rep.label(snap(200, 50))
+    assert learner.splitter._pooled_split(14, held=(near,)) is None  # one state left: no pool
+    assert learner.splits == []
+    assert learner.splitter._pooled_split(14) is not None and len(learner.splits) == 2

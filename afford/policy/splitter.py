@@ -316,7 +316,7 @@ class Splitter:
                     best = cand
         if best is None:
             if sc.pooled and sc.test == "paper":
-                return self._pooled_split(n)
+                return self._pooled_split(n, held)
             return None
         rec = best.rec
         self.rep.add_split(rec.state, best.rule_list)
@@ -328,7 +328,7 @@ class Splitter:
         self.agent.resplit((rec.state,))
         return rec
 
-    def _pooled_split(self, n: int) -> SplitRecord | None:
+    def _pooled_split(self, n: int, held: tuple[str, ...] = ()) -> SplitRecord | None:
         """One symbol for every state where an action's reward is mixed (``split.pooled``).
 
         When no state has a split of its own, the reward experiences (eq. 14) of action a are
@@ -340,11 +340,14 @@ class Splitter:
         (bipartition, one-test symbol over units, permutation test); then every such state
         whose own experiences the symbol covers (``coverage``, both blocks present) is split
         by it, one record each. Returns the first record. (Test ``paper`` only: the grouped
-        test's ablations keep the rule before.)
+        test's ablations keep the rule before.) The states below a provisional split
+        (``held``) stay out until it is confirmed.
         """
         sc = self.agent.task.learning.split
         by_action: dict[str, list[str]] = {}
         for (s, a), idx in sorted(self.agent.pair_index.items()):
+            if held and s.startswith(held):
+                continue
             r = [self.agent.exps[i].reward for i in idx]
             if max(r) - min(r) > sc.epsilon:
                 by_action.setdefault(a, []).append(s)
