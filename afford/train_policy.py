@@ -145,9 +145,7 @@ class _Learn(SinkBase):
         agent.plan()
         relabelled = False
         if self.splitter is not None and self.n % self.task.learning.split.every == 0:
-            merged = self.splitter.review_provisional(self.n)
-            relabelled = (self.splitter.search_split(self.n) is not None
-                          or self.splitter.refine_splits() or merged)
+            relabelled = self.splitter.update(self.n)
         # after a split the destination's label may have changed: label it afresh
         self.policy.cached = None if relabelled else (exp.dest, dest_label, xd)
         self.timer[0] += time.perf_counter() - t0

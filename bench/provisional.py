@@ -48,11 +48,6 @@ from afford.worlds import kind_of, load_world_config  # noqa: E402
 EXPERIMENT = ROOT / "configs/experiments/paper.yaml"
 
 
-def _expected(want: Any, rec: Any) -> bool:
-    """Whether a split is the one the experiment's ``expected_splits`` names for the task."""
-    return bool(want.matches(rec.to_dict()))
-
-
 def _one(job: tuple[int, str, str | None, float, int | None, int]) -> dict[str, Any]:
     task_index, rep, cond, level, experiences, seed = job
     cfg = load_experiment(EXPERIMENT)
@@ -65,12 +60,12 @@ def _one(job: tuple[int, str, str | None, float, int | None, int]) -> dict[str, 
                                   seed=seed, experiences=experiences, progress=False,
                                   log_experiences=False)
     made = res.splits + res.merged
-    size = [r.experience for r in made if _expected(want, r)]
+    size = [r.experience for r in made if want.matches(r.to_dict())]
     return {"rep": rep, "cond": cond, "level": level, "seed": seed,
             "n": [c.experiences for c in res.curve], "ret": [c.eval_return for c in res.curve],
             "size_split": min(size) if size else None,
-            "spurious_made": any(not _expected(want, r) for r in made),
-            "spurious_end": any(not _expected(want, r) for r in res.splits),
+            "spurious_made": any(not want.matches(r.to_dict()) for r in made),
+            "spurious_end": any(not want.matches(r.to_dict()) for r in res.splits),
             "merged": len(res.merged), "confirmed": sum(r.confirmed is not None for r in made),
             "seconds_learn": res.seconds_learn}
 

@@ -90,7 +90,7 @@ class Timers:
 
 #: (class, method) -> column of the breakdown
 TIMED = {(Agent, "add"): "model update", (Agent, "plan"): "planning",
-         (Splitter, "search_split"): "split search", (Splitter, "refine_splits"): "split search",
+         (Splitter, "update"): "split search",
          (Agent, "label"): "labelling", (Agent, "act"): "acting"}
 
 
@@ -136,7 +136,7 @@ def bench_cost(conditions: Path, sizes: list[int]) -> None:
                   f"{ms('planning')} {ms('split search')} {ms('labelling')} {ms('acting')} "
                   f"{len(res.splits):>6} {res.curve[-1].states_visited:>6}   (wall {wall:.1f} s)")
     print("columns update..act: ms per experience inside Agent.add / Agent.plan / "
-          "Splitter.search_split + refine_splits / Agent.label (incl. the evaluator's calls) / "
+          "Splitter.update / Agent.label (incl. the evaluator's calls) / "
           "Agent.act; -label = (learn - label) / sim; target learn/sim <= 10% at 1,000")
 
 

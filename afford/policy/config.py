@@ -61,13 +61,6 @@ class SplitConfig(StrictModel):
                          "(afford.policy.splitter; test paper only)")
     max_splits: int = Field(8, ge=0, le=1000, description="upper bound on splits per run; "
                                                           "[0, 1000]")
-
-    @model_validator(mode="after")
-    def _provisional_above_alpha(self) -> SplitConfig:
-        if 0 < self.provisional_alpha <= self.alpha:
-            raise key_error("provisional_alpha", f"expected 0 (off) or a level above alpha "
-                                                 f"({self.alpha:g}), got {self.provisional_alpha:g}")
-        return self
     #: The split classifier's GA is small and plain: one population, no beam-search starts or
     #: relational tests, no significance rule, one-point crossover (the rule learner's search
     #: before issue 14). Its own choice, not GAConfig's defaults: every figure of
@@ -76,6 +69,13 @@ class SplitConfig(StrictModel):
         population=30, generations=30, patience=8, max_rules=2, max_tests=2, init_rules=2,
         rule_penalty=0.02, test_penalty=0.005, refine_every=10, islands=1, beam=0,
         significance=0.0, rule_crossover=0.0))
+
+    @model_validator(mode="after")
+    def _provisional_above_alpha(self) -> SplitConfig:
+        if 0 < self.provisional_alpha <= self.alpha:
+            raise key_error("provisional_alpha", f"expected 0 (off) or a level above alpha "
+                                                 f"({self.alpha:g}), got {self.provisional_alpha:g}")
+        return self
 
 
 class PosteriorConfig(StrictModel):

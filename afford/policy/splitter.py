@@ -295,6 +295,12 @@ class Splitter:
         return _Candidate(rec, rl, _score(rec, bp))
 
     # -- search and refits ------------------------------------------------------------------
+    def update(self, n: int) -> bool:
+        """One look, every ``split.every`` experiences: review the provisional split, search for a
+        new split, else refit the earlier ones. Returns whether the labels changed."""
+        merged = self.review_provisional(n)
+        return self.search_split(n) is not None or self.refine_splits() or merged
+
     def search_split(self, n: int) -> SplitRecord | None:
         sc = self.agent.task.learning.split
         if not sc.enabled or len(self.splits) >= sc.max_splits:
