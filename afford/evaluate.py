@@ -25,7 +25,7 @@ from afford.policy.greedy import GreedyPolicy, decide
 from afford.seeds import episode_rng
 from afford.stats import mean_ci
 from afford.tasks import TaskConfig
-from afford.types import GreedyChoice
+from afford.types import Context, GreedyChoice
 
 
 class _Rewards(SinkBase):
@@ -54,7 +54,8 @@ class Evaluator:
         self.episodes_simulated = 0
 
     def _run(self, agent: Agent, i: int) -> _Episode:
-        policy = GreedyPolicy(agent, self.task.learning.greedy.memory)
+        g = self.task.learning.greedy
+        policy = GreedyPolicy(agent, g.memory, near=g.near)
         end = run_episode(self.world, self.task, policy,
                           episode_rng(self.task.evaluation.seed, i), index=i,
                           sinks=(_Rewards(policy),))
@@ -65,7 +66,7 @@ class Evaluator:
         """Mean discounted return of the greedy policy and its 95% confidence interval."""
         returns = []
         # (state, what the episode did there) -> greedy action, once per evaluation
-        greedy: dict[tuple[str, tuple[str, ...]], str] = {}
+        greedy: dict[tuple[str, Context], str] = {}
         for i in range(self.task.evaluation.episodes):
             ep = self.cache.get(i)
             if ep is None or not self._still_valid(ep, agent, greedy):
@@ -75,7 +76,7 @@ class Evaluator:
         return mean_ci(returns)
 
     def _still_valid(self, ep: _Episode, agent: Agent,
-                     greedy: dict[tuple[str, tuple[str, ...]], str]) -> bool:
+                     greedy: dict[tuple[str, Context], str]) -> bool:
         """Whether re-simulating the episode would repeat it: its labels and actions hold."""
         if ep.version != agent.split_version:
             split = {p for ps in agent.split_parents[ep.version:agent.split_version] for p in ps}
@@ -83,10 +84,11 @@ class Evaluator:
             if any(s in split or s.startswith(prefixes) for s, _, _ in ep.choices):
                 return False
             ep.version = agent.split_version  # its labels hold under the current splits
+        memory = self.task.learning.greedy
         for s, x, a in ep.choices:
             g = greedy.get((s, x))
             if g is None:
-                g = greedy[s, x] = decide(agent, self.task.learning.greedy.memory, s, x)
+                g = greedy[s, x] = decide(agent, memory.memory, s, x, memory.near)
             if g != a:
                 return False
         return True

@@ -28,7 +28,9 @@ SnapshotDecoder = Callable[[JSONDict], Any]
 #: One greedy decision of an evaluation episode: (internal state, the skills the episode left it
 #: with earlier and came back with nothing gained, one entry each time, sorted; the action taken)
 #: (afford.policy.greedy.GreedyPolicy).
-GreedyChoice = tuple[str, tuple[str, ...], str]
+Context = tuple[tuple[str, int], ...]
+"""What an evaluation episode saw in a state (afford.policy.greedy): (skill, L) per return."""
+GreedyChoice = tuple[str, Context, str]
 
 
 @dataclass(frozen=True)

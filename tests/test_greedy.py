@@ -49,13 +49,13 @@ def test_episode_memory_counts_this_episode_s_unchanged_states_as_experiences() 
     assert agent.gamma == 0.9
     for memory in ("none", "stays", "episode"):
         assert decide(agent, memory, "s", ()) == "look"
-    assert decide(agent, "episode", "s", ("look",)) == "look"
-    assert decide(agent, "episode", "s", ("look",) * 2) == "grab"
-    assert decide(agent, "stays", "s", ("look",) * 3) == "look"
-    assert decide(agent, "stays", "s", ("look",) * 4) == "grab"
+    assert decide(agent, "episode", "s", (("look", 1),)) == "look"
+    assert decide(agent, "episode", "s", (("look", 1),) * 2) == "grab"
+    assert decide(agent, "stays", "s", (("look", 1),) * 3) == "look"
+    assert decide(agent, "stays", "s", (("look", 1),) * 4) == "grab"
     policy = GreedyPolicy(agent, "episode")
     assert [policy.act("s") for _ in range(3)] == ["look", "look", "grab"]
-    assert policy.choices[2] == ("s", ("look",) * 2, "grab")
+    assert policy.choices[2] == ("s", (("look", 1),) * 2, "grab")
     # grab comes back too: x = 0.2 / (1 - 0.9 * 0.8) = 0.714 > look's 0 and wait's 0; after
     # grab's fifth (more than its 4 tries), both are worth 0: wait, which came back least
     assert [policy.act("s") for _ in range(5)] == ["grab"] * 4 + ["wait"]
@@ -66,7 +66,7 @@ def test_episode_memory_counts_this_episode_s_unchanged_states_as_experiences() 
     often = ([(e, 0, "look", "s", "end" if e % 3 == 0 else "s") for e in range(100)]
              + [(100, 0, "grab", "s", "end")] + [(e, 0, "grab", "s", "s") for e in range(101, 106)])
     agent = _agent(often, ("look", "grab", "wait"))
-    assert decide(agent, "episode", "s", ("look",) * 5) == decide(agent, "none", "s", ()) == "look"
+    assert decide(agent, "episode", "s", (("look", 1),) * 5) == decide(agent, "none", "s", ()) == "look"
 
 
 def test_episode_memory_forgets_at_the_end_of_the_episode() -> None:
@@ -121,3 +121,58 @@ def test_episode_memory_counts_a_return_with_nothing_gained() -> None:
         policy.act(state)
         policy.observe(reward)
     assert policy.act("h") == "drop" and policy.choices[-1][1] == ()
+
+
+def test_loops_memory_counts_a_return_as_the_loop_it_was() -> None:
+    """As above, but drop from h went back to s in both of its two tries. x_drop with k
+    returns is 0.9 * 2 V(s) / (2 + k) / (1 - g), V(s) = 0.913; ``episode`` counts a return two
+    skills after drop as one step (g = 0.9 k / (2 + k)): after one return x_drop = 0.782 >
+    x_wait = 0.769, so the policy goes round the loop once more. ``loops`` counts it as the
+    two steps it took (g = 0.81 k / (2 + k)): x_drop = 0.750 < 0.769 after the first, wait."""
+    rows = ([(0, 0, "pick", "s", "h"), (0, 1, "drop", "h", "s"), (0, 2, "pick", "s", "end"),
+             (1, 0, "pick", "s", "end"), (3, 0, "drop", "h", "s")]
+            + [(2, i, "wait", "h", "h") for i in range(3)] + [(2, 3, "wait", "h", "end")])
+    agent = _agent(rows, ("pick", "drop", "wait"))
+    want = {"episode": ["pick", "drop", "pick", "drop", "pick", "wait"],
+            "loops": ["pick", "drop", "pick", "wait"]}
+    for memory, moves in want.items():
+        policy = GreedyPolicy(agent, memory, near=0.05)
+        got = []
+        for state in (["s", "h"] * 3)[:len(moves)]:
+            got.append(policy.act(state))
+            policy.observe(0.0)
+        assert got == moves, memory
+        assert policy.choices[2][1] == (("pick", 2),)
+
+
+def test_loops_memory_takes_a_near_skill_that_came_back_less() -> None:
+    """look and grab from s end the episode in 12 and 11 of 20 tries, else stay:
+    x_look = 0.9375, x_grab = 0.924. After one return of look, x_look = 0.930 is still the
+    larger, and ``episode`` looks again; ``loops`` takes grab, within near (0.05 of the reward
+    range 1) of the best and never come back. With near 0 it looks again too."""
+    rows = ([(e, 0, "look", "s", "end" if e < 12 else "s") for e in range(20)]
+            + [(20 + e, 0, "grab", "s", "end" if e < 11 else "s") for e in range(20)])
+    agent = _agent(rows, ("look", "grab"))
+    back = (("look", 1),)
+    assert decide(agent, "loops", "s", (), 0.05) == "look"
+    assert decide(agent, "episode", "s", back) == "look"
+    assert decide(agent, "loops", "s", back, 0.0) == "look"
+    assert decide(agent, "loops", "s", back, 0.05) == "grab"
+    # a skill worth 0 (never tried here) is no candidate, however near
+    agent = _agent([(0, 0, "look", "s", "end"), (1, 0, "look", "s", "s")], ("look", "grab"))
+    assert decide(agent, "loops", "s", back, 1.0) == "look"
+
+
+def test_loops_memory_never_turns_to_a_skill_worth_less_than_the_best() -> None:
+    """When no skill is worth more than 0 (look came back, wait never tried: both 0) the policy
+    takes a skill at the best value, never pick, whose one try cost -1, though pick alone has
+    not come back: in forage-red, before the colour split, that would pick every wrong object."""
+    agent = _agent([(0, 0, "look", "s", "s")], ("look", "pick", "wait"))
+    agent.add(Experience(episode=1, step=0, action="pick", outcome="success", degree=1.0,
+                         reward=-1.0, src="s", dest="h", t_start=0.0, t_end=0.0,
+                         terminated=False, truncated=False, src_state="s", dest_state="h"),
+              None, None)
+    agent.plan()
+    back = (("look", 1), ("wait", 2))
+    assert decide(agent, "loops", "s", back, 0.05) in ("look", "wait")
+    assert decide(agent, "loops", "s", back, 1.0) in ("look", "wait")

@@ -624,7 +624,7 @@ def test_one_row_labels_are_the_vectorised_labels(rep: AcquiredRepresentation, s
         assert [rl.region_of_row(x.tolist()) for x in X] == rl.regions(X).tolist()
 
 
-@pytest.mark.parametrize("memory", ["none", "episode"])
+@pytest.mark.parametrize("memory", ["none", "episode", "loops"])
 def test_evaluation_cache_equals_fresh_evaluations(tmp_path: Path, foraging: ForagingConfig,
                                                    small_task: TrainConfig,
                                                    conditions_file: Path,

@@ -112,12 +112,20 @@ class GreedyConfig(StrictModel):
         description="act on a lower-confidence Q: value iteration on the mean reward minus "
                     "pessimism * (R_hi - R_lo) / sqrt(n(s, a)) (untried pairs 0, as the plain "
                     "Q); 0 = the plain Q of eq. 9; [0, 100]")
-    memory: Literal["none", "stays", "episode"] = Field(
-        "episode", description="none: the memoryless greedy policy of eq. 8; episode: each time "
-                            "the episode came back to a state with nothing gained since it "
-                            "left it counts as one more experience of the skill it left with "
-                            "that stayed (afford.policy.greedy); stays: only a skill that left "
-                            "the state as it was at once (the rule before)")
+    memory: Literal["none", "stays", "episode", "loops"] = Field(
+        "loops", description="none: the memoryless greedy policy of eq. 8; loops: each time "
+                             "the episode came back to a state with nothing gained, L skills "
+                             "after it left it, counts as one more experience of the skill it "
+                             "left with that came back after L steps, and a skill within "
+                             "greedy.near of the best that came back less is taken first "
+                             "(afford.policy.greedy); episode: the return counts as a stay of "
+                             "one step, ties to the skill that came back least (the rule "
+                             "before); stays: only a skill that left the state as it was at "
+                             "once")
+    near: float = Field(
+        0.05, ge=0, le=1, allow_inf_nan=False,
+        description="memory loops: after a return, skills whose value is within near * "
+                    "(R_hi - R_lo) of the best are taken in the order of fewest returns; [0, 1]")
 
 
 class LearningConfig(StrictModel):

@@ -22,6 +22,7 @@ tasks:                               # task configs learned over the same condit
   - ../tasks/ablations/minigrid-doorkey-posterior.yaml   # ablation: posterior sampling + the grouped split test
   - ../tasks/ablations/minigrid-doorkey-beta.yaml        # ablation: the one default learner with its earlier reward prior, Beta(1, 1)
   - ../tasks/ablations/minigrid-doorkey-memoryless.yaml  # ablation: the one default learner with the memoryless greedy policy (greedy.memory: none)
+  - ../tasks/ablations/minigrid-doorkey-episode.yaml     # ablation: the one default learner with the greedy memory before (greedy.memory: episode)
 
 reference:                           # per task name: representation whose mean final return is the 95% target
   minigrid-doorkey: best             # no hand-designed optimum: the best representation's mean final return
@@ -29,6 +30,7 @@ reference:                           # per task name: representation whose mean 
   minigrid-doorkey-posterior: best   # the same
   minigrid-doorkey-beta: best        # the same
   minigrid-doorkey-memoryless: best  # the same
+  minigrid-doorkey-episode: best     # the same
 
 expected_splits:                     # per task name: the split the task is built to need; summary.md counts the seeds that made it
   minigrid-doorkey:                  # the learned vocabulary does not tell the key from the door far away
@@ -48,6 +50,10 @@ expected_splits:                     # per task name: the split the task is buil
     kind: value                      # as above
     feature: type                    # as above
   minigrid-doorkey-memoryless:       # the same split
+    action: goto                     # as above
+    kind: value                      # as above
+    feature: type                    # as above
+  minigrid-doorkey-episode:          # the same split
     action: goto                     # as above
     kind: value                      # as above
     feature: type                    # as above

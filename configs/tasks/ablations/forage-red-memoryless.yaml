@@ -1,5 +1,5 @@
 # Ablation: the one default learner with the memoryless greedy policy of eq. 8 (greedy.memory:
-# none), the rule before; the default is episode (configs/learner.yaml). Only the greedy policy
+# none), the rule before; the default is loops (configs/learner.yaml). Only the greedy policy
 # that evaluation runs differs: training is the same, experience for experience. Measured against
 # the default in docs/exploration.md, "Memory within an episode".
 # Forage for red objects: a new task over the SAME learned conditions (no relearning). Picking up
