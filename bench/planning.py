@@ -40,12 +40,14 @@ ROOT = Path(__file__).resolve().parent.parent
 # bench/minigrid.py would shadow the minigrid package (this folder is sys.path[0])
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT / "bench"]
 CONFIGS = ROOT / "configs"
-#: world -> (exploration task, exploration experiences, tasks): the log sizes of the shipped
+#: world -> (exploration task, exploration experiences, tasks): the world's own exploration task
+#: (``WorldKind.exploration_task``, what ``afford simulate --world`` logs with; foraging's logs the
+#: forage reward, and the plan's goal is the log's rewarding event), the log sizes of the shipped
 #: experiments (configs/experiments/paper.yaml, minigrid-fetch.yaml); DoorKey's 3000, not
 #: minigrid.yaml's 10000 (which puts every condition >= 99% held-out, docs/minigrid.md): the
 #: 10000-experience conditions did not fit the shared machine's time for this page
 SETUPS: dict[str, tuple[str, int, list[str]]] = {
-    "foraging": ("explore", 2000, ["forage", "forage-red"]),
+    "foraging": ("forage-explore", 2000, ["forage", "forage-red"]),
     "minigrid-doorkey": ("minigrid-explore", 3000, ["minigrid-doorkey"]),
     "minigrid-fetch": ("minigrid-explore", 3000, ["minigrid-fetch"]),
 }
