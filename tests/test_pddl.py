@@ -225,3 +225,27 @@ def test_an_undetermined_precondition_is_a_predicate_and_lets_the_skill_run(
     # "precondition false")
     changed = [s for s in band if export.observed.most_likely_change("goto", s) is not None]
     assert changed and all(("goto", s) in export.effects for s in changed)
+
+
+def test_a_log_without_rewards_warns_that_the_goal_reward_cannot_be_reached(
+        tmp_path: Path, foraging) -> None:
+    """A task-free exploration log (tasks/explore.yaml logs no reward) gives no operator the
+    effect ``reward``: planning for the default goal would fail on every layout with "no plan".
+    Export says why, naming the log; a goal over the vocabulary is not warned about."""
+    import warnings
+
+    from afford.planning.export import load_export
+    from afford.simulate import run_simulate
+    from afford.tasks import load_task
+    from tests.conftest import CONFIGS
+
+    d = tmp_path / "explore"
+    run_simulate(foraging, load_task(CONFIGS / "tasks" / "explore.yaml"), d, experiences=60,
+                 seed=1, progress=False, foxglove=False)
+    write_conditions(d)
+    with pytest.warns(UserWarning, match=r"experiences\.mcap: no experience in the log was "
+                                         r"rewarded, so the goal 'reward' cannot be reached"):
+        load_export(d)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_export(d, goal="pick.ind")

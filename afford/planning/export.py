@@ -22,6 +22,7 @@ file back, tests/test_pddl.py), into ``DIR`` (default ``RUN/pddl``):
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -271,7 +272,20 @@ def load_export(run_path: Path | str, goal: str | None = None,
     run = load_run(run_path)
     rows = read_rows(run.log, run.vocabulary)
     observed = Observed.of(rows, run.vocabulary)
-    return run, rows, build(run.vocabulary, observed, goal, determinization=determinization)
+    export = build(run.vocabulary, observed, goal, determinization=determinization)
+    if REWARD in _atoms(export.goal) and not bool((rows.reward > 0).any()):
+        # a task-free log (tasks/explore.yaml logs no reward): no operator adds `reward`
+        warnings.warn(f"{run.log}: no experience in the log was rewarded, so the goal 'reward' "
+                      "cannot be reached; log under a task that pays (afford simulate --world "
+                      "W uses the world's own exploration task) or give --goal", stacklevel=2)
+    return run, rows, export
+
+
+def _atoms(goal: Any) -> set[str]:
+    """The symbols a parsed goal (:func:`afford.planning.symbols.parse_goal`) names."""
+    if goal[0] == "atom":
+        return {goal[1]}
+    return set().union(*(_atoms(g) for g in goal[1:]))
 
 
 def run_export_pddl(run_path: Path | str, out: Path | None = None, goal: str | None = None,
