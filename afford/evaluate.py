@@ -54,8 +54,8 @@ class Evaluator:
         self.episodes_simulated = 0
 
     def _run(self, agent: Agent, i: int) -> _Episode:
-        g = self.task.learning.greedy
-        policy = GreedyPolicy(agent, g.memory, near=g.near)
+        cfg = self.task.learning.greedy
+        policy = GreedyPolicy(agent, cfg.memory, near=cfg.near)
         end = run_episode(self.world, self.task, policy,
                           episode_rng(self.task.evaluation.seed, i), index=i,
                           sinks=(_Rewards(policy),))
@@ -84,11 +84,11 @@ class Evaluator:
             if any(s in split or s.startswith(prefixes) for s, _, _ in ep.choices):
                 return False
             ep.version = agent.split_version  # its labels hold under the current splits
-        memory = self.task.learning.greedy
+        cfg = self.task.learning.greedy
         for s, x, a in ep.choices:
             g = greedy.get((s, x))
             if g is None:
-                g = greedy[s, x] = decide(agent, memory.memory, s, x, memory.near)
+                g = greedy[s, x] = decide(agent, cfg.memory, s, x, cfg.near)
             if g != a:
                 return False
         return True

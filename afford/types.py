@@ -25,11 +25,11 @@ FloatArray = np.ndarray  # 1-D or 2-D float64 arrays
 Rng = np.random.Generator
 #: A world's decoder of logged snapshots (``Snapshot.to_dict`` inverted).
 SnapshotDecoder = Callable[[JSONDict], Any]
-#: One greedy decision of an evaluation episode: (internal state, the skills the episode left it
-#: with earlier and came back with nothing gained, one entry each time, sorted; the action taken)
-#: (afford.policy.greedy.GreedyPolicy).
+#: What an evaluation episode saw in a state: one (skill, L) per time it left the state with
+#: skill and came back L skills later with nothing gained, sorted (afford.policy.greedy).
 Context = tuple[tuple[str, int], ...]
-"""What an evaluation episode saw in a state (afford.policy.greedy): (skill, L) per return."""
+#: One greedy decision of an evaluation episode: (internal state, its Context, the action taken)
+#: (afford.policy.greedy.GreedyPolicy).
 GreedyChoice = tuple[str, Context, str]
 
 

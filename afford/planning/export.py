@@ -134,6 +134,13 @@ def _has_or(goal: Any) -> bool:
     return goal[0] == "or" or (goal[0] != "atom" and any(_has_or(g) for g in goal[1:]))
 
 
+def _atoms(goal: Any) -> set[str]:
+    """The symbols a parsed goal (:func:`afford.planning.symbols.parse_goal`) names."""
+    if goal[0] == "atom":
+        return {goal[1]}
+    return set().union(*(_atoms(g) for g in goal[1:]))
+
+
 def build(vocab: Vocabulary, observed: Observed, goal_text_: str | None = None,
           option: str = "--goal", exclude: frozenset[tuple[str, str]] = frozenset(),
           determinization: str = DETERMINIZATION) -> Export:
@@ -273,19 +280,12 @@ def load_export(run_path: Path | str, goal: str | None = None,
     rows = read_rows(run.log, run.vocabulary)
     observed = Observed.of(rows, run.vocabulary)
     export = build(run.vocabulary, observed, goal, determinization=determinization)
-    if REWARD in _atoms(export.goal) and not bool((rows.reward > 0).any()):
+    if REWARD in _atoms(export.goal) and not (rows.reward > 0).any():
         # a task-free log (tasks/explore.yaml logs no reward): no operator adds `reward`
         warnings.warn(f"{run.log}: no experience in the log was rewarded, so the goal 'reward' "
                       "cannot be reached; log under a task that pays (afford simulate --world "
                       "W uses the world's own exploration task) or give --goal", stacklevel=2)
     return run, rows, export
-
-
-def _atoms(goal: Any) -> set[str]:
-    """The symbols a parsed goal (:func:`afford.planning.symbols.parse_goal`) names."""
-    if goal[0] == "atom":
-        return {goal[1]}
-    return set().union(*(_atoms(g) for g in goal[1:]))
 
 
 def run_export_pddl(run_path: Path | str, out: Path | None = None, goal: str | None = None,

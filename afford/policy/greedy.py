@@ -109,8 +109,8 @@ class GreedyPolicy:
 
     agent: Agent
     memory: str = "none"  # greedy.memory
-    choices: list[GreedyChoice] = field(default_factory=list)
     near: float = 0.0  # greedy.near (memory loops)
+    choices: list[GreedyChoice] = field(default_factory=list)
     _stayed: dict[str, Context] = field(default_factory=dict)  # state -> (skill, L) of each
     # time the episode left it with skill and came back to it L skills later, nothing gained
     _last: dict[str, int] = field(default_factory=dict)  # state -> its latest choice's index
