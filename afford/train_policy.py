@@ -79,7 +79,7 @@ class TrainResult:
     seconds_learn: float = 0.0
     seconds_eval: float = 0.0
     agent: Agent | None = None  # the final agent (labels, Q): re-evaluate or inspect it
-    merged: list[SplitRecord] = field(default_factory=list)  # provisional splits merged back
+    merged: list[SplitRecord] = field(default_factory=list)  # splits merged back (merged_by)
 
 
 def check_representation(spec: str, world_cfg: Any, conditions: Path | None) -> Representation:
@@ -329,6 +329,7 @@ def summary_table(result: TrainResult) -> Table:
                   f"{r.state} by {r.action} ({r.kind}, coverage {r.coverage:.2f}): {r.rule}")
     for r in result.merged:
         t.add_row(f"  merged back @{r.merged}",
-                  f"{r.state} by {r.action} (made @{r.experience}, provisional): {r.rule}")
+                  f"{r.state} by {r.action} (made @{r.experience}, merged by "
+                  f"{r.merged_by or 'evidence'}): {r.rule}")
     t.add_row("run folder", str(result.run_dir))
     return t

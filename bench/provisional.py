@@ -48,24 +48,27 @@ from afford.worlds import kind_of, load_world_config  # noqa: E402
 EXPERIMENT = ROOT / "configs/experiments/paper.yaml"
 
 
-def _one(job: tuple[int, str, str | None, float, int | None, int]) -> dict[str, Any]:
-    task_index, rep, cond, level, experiences, seed = job
+def _one(job: tuple[int, str, str | None, float, bool, int | None, int]) -> dict[str, Any]:
+    task_index, rep, cond, level, decisive, experiences, seed = job
     cfg = load_experiment(EXPERIMENT)
     world = load_world_config(cfg.world)
     task = load_task(cfg.tasks[task_index], kind_of(world))
     want = cfg.expected_splits[task.name]
     task.learning.split.provisional_alpha = level
+    task.learning.split.decisive = decisive
     with tempfile.TemporaryDirectory() as d:
         res = tp.run_train_policy(world, task, Path(d) / "r", rep, Path(cond) if cond else None,
                                   seed=seed, experiences=experiences, progress=False,
                                   log_experiences=False)
     made = res.splits + res.merged
     size = [r.experience for r in made if want.matches(r.to_dict())]
-    return {"rep": rep, "cond": cond, "level": level, "seed": seed,
+    return {"rep": rep, "cond": cond, "level": level, "decisive": decisive, "seed": seed,
             "n": [c.experiences for c in res.curve], "ret": [c.eval_return for c in res.curve],
             "size_split": min(size) if size else None,
             "spurious_made": any(not want.matches(r.to_dict()) for r in made),
             "spurious_end": any(not want.matches(r.to_dict()) for r in res.splits),
+            "expected_end": any(want.matches(r.to_dict()) for r in res.splits),
+            "by_decision": sum(r.merged_by == "decision" for r in res.merged),
             "merged": len(res.merged), "confirmed": sum(r.confirmed is not None for r in made),
             "seconds_learn": res.seconds_learn}
 
@@ -73,6 +76,7 @@ def _one(job: tuple[int, str, str | None, float, int | None, int]) -> dict[str, 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--levels", default="0,0.05,0.1,0.2")
+    ap.add_argument("--decisive", default="true", help="split.decisive values, e.g. true,false")
     ap.add_argument("--seeds", type=int, default=16)
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--labellings", default="2000,5000")
@@ -81,15 +85,16 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     levels = [float(x) for x in args.levels.split(",")]
+    decisives = [x.strip().lower() == "true" for x in args.decisive.split(",")]
     labs = [int(x) for x in args.labellings.split(",")]
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     cfg = load_experiment(EXPERIMENT)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         conds = {n: str(experiment_conditions(cfg, Path(tmp), n)) for n in labs}
-        jobs = [(args.task, "expert", None, 0.0, args.experiences, s) for s in seeds]
-        jobs += [(args.task, "acquired", conds[n], lv, args.experiences, s)
-                 for lv in levels for n in labs for s in seeds]
+        jobs = [(args.task, "expert", None, 0.0, False, args.experiences, s) for s in seeds]
+        jobs += [(args.task, "acquired", conds[n], lv, dc, args.experiences, s)
+                 for lv in levels for dc in decisives for n in labs for s in seeds]
         with ProcessPoolExecutor(max_workers=args.workers) as ex:
             results = list(ex.map(_one, jobs))
     ref = float(np.mean([r["ret"][-1] for r in results if r["rep"] == "expert"]))
@@ -97,21 +102,23 @@ def main() -> None:
     print(f"{Path(cfg.tasks[args.task]).stem}, {args.seeds} seeds x {never - 10} experiences; "
           f"expert final return "
           f"{ref:.3f} (95%: {0.95 * ref:.3f}); wall {time.perf_counter() - t0:.0f} s")
-    print("provisional_alpha | log | first crossing | stays above | final return | expected split "
-          "(seeds) | spurious made / at end | merged (seeds) | confirmed | learning s")
-    for lv in levels:
-        for n in labs:
+    print("provisional_alpha | decisive | log | first crossing | stays above | final return | "
+          "expected split (seeds; standing at the end) | spurious made / at end | merged (seeds; "
+          "by decision) | confirmed | learning s")
+    for lv, dc, n in [(lv, dc, n) for lv in levels for dc in decisives for n in labs]:
             rs = [r for r in results if r["rep"] == "acquired" and r["level"] == lv
-                  and r["cond"] == conds[n]]
+                  and r["decisive"] == dc and r["cond"] == conds[n]]
             reaches = [reach(r["n"], r["ret"], ref) for r in rs]
-            print(f"{lv:g} | {n} | {median_all([x.first_crossing for x in reaches], never):.0f} | "
+            print(f"{lv:g} | {dc} | {n} | {median_all([x.first_crossing for x in reaches], never):.0f} | "
                   f"{median_all([x.stays_above for x in reaches], never):.0f} | "
                   f"{np.mean([r['ret'][-1] for r in rs]):.3f} | "
                   f"{median_all([r['size_split'] for r in rs], never):.0f} "
-                  f"({sum(r['size_split'] is not None for r in rs)}/{len(rs)}) | "
+                  f"({sum(r['size_split'] is not None for r in rs)}/{len(rs)}; "
+                  f"{sum(r['expected_end'] for r in rs)}) | "
                   f"{sum(r['spurious_made'] for r in rs)}/{len(rs)} / "
                   f"{sum(r['spurious_end'] for r in rs)}/{len(rs)} | "
-                  f"{sum(r['merged'] > 0 for r in rs)}/{len(rs)} | "
+                  f"{sum(r['merged'] > 0 for r in rs)}/{len(rs)}; "
+                  f"{sum(r['by_decision'] for r in rs)} | "
                   f"{sum(r['confirmed'] for r in rs)} | "
                   f"{np.mean([r['seconds_learn'] for r in rs]):.2f}")
 

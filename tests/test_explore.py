@@ -90,6 +90,37 @@ def test_policy_iteration_and_value_iteration_agree(states: int) -> None:
     assert np.all(out[10_000][fixed.reshape(states, n_a)] == 3.0)
 
 
+def test_merged_tables_are_the_tables_of_the_merged_labels() -> None:
+    """tables(model, merge) (a split's review, afford.policy.splitter) gives the model built with
+    the merged labels: the same states, counts and transitions, and the same solved Q."""
+    rng = np.random.default_rng(11)
+    acts = ("a", "b", "c")
+    names = ["p:0", "p:1", "q", "r"]
+    merge = {"p:0": "p", "p:1": "p"}
+    split, merged = Model(acts), Model(acts)
+    for _ in range(300):
+        s, d = str(rng.choice(names)), str(rng.choice(names))
+        a, r, end = str(rng.choice(acts)), float(rng.random()), bool(rng.random() < 0.2)
+        split.add(s, a, r, d, end)
+        merged.add(merge.get(s, s), a, r, merge.get(d, d), end)
+    got, ref = tables(split, merge), tables(merged)
+    assert got.states == ref.states == ["p", "q", "r"] and got.index == ref.index
+    for name in ("n", "r_sum", "term"):
+        np.testing.assert_allclose(getattr(got, name), getattr(ref, name), err_msg=name)
+    dense = {}
+    for t in (got, ref):
+        p = np.zeros((t.n.size, len(t.states)))
+        np.add.at(p, (t.rows, t.cols), t.cnt)
+        dense[id(t)] = p
+    np.testing.assert_array_equal(dense[id(got)], dense[id(ref)])
+    qs = []
+    for t in (got, ref):
+        n = np.maximum(t.n, 1.0)
+        qs.append(solve(t.r_sum / n, t.rows, t.cols, t.cnt / n[t.rows], 3, 3, 0.9,
+                        fixed=t.n == 0, tol=1e-10))
+    np.testing.assert_allclose(qs[0], qs[1], atol=1e-9)
+
+
 class _Exp:
     def __init__(self, action: str, reward: float, terminated: bool) -> None:
         self.action, self.reward, self.terminated = action, reward, terminated

@@ -734,6 +734,56 @@ def test_provisional_split_is_confirmed_or_merged_back(rep: AcquiredRepresentati
     assert learner.search_split(10) is None  # not examined again before it grows
 
 
+@pytest.mark.parametrize("other", [0.0, 0.5])
+def test_decisive_merges_back_a_split_no_greedy_action_depends_on(rep: AcquiredRepresentation,
+                                                                   other: float) -> None:
+    """pick in NEAR pays +1 for red and ``other`` for any other colour, one episode each, and
+    the colour split is made. With ``other`` 0 the non-red child is better off not picking (an
+    untried skill is worth 0, the first skill wins the tie): the split changes a greedy action
+    and the review keeps it. With 0.5, pick is best in both children as in the parent: the
+    review merges it back (``merged_by`` decision), the parent's label returns, and the same
+    split is not made again while it still decides nothing; ``decisive: false`` keeps it."""
+    task = TrainConfig(rewards=[{"event": "picked", "color": "red", "reward": 1.0},
+                                {"event": "picked", "reward": 0.5}])
+    learner = Learner(rep, task, np.random.default_rng(3))
+    colors = ["red", "green", "red", "blue", "yellow", "red", "green", "blue", "red", "yellow",
+              "green", "red", "blue", "green"]
+    for ep, c in enumerate(colors):
+        feed(learner, exp(ep, 0, "pick", 1.0 if c == "red" else other, snap(200.0, 50.0, c),
+                          snap(None, holding=True, color=c), terminated=True))
+    learner.plan()
+    near = rep.label(snap(200, 50))
+    rec = learner.search_split(len(colors))
+    assert rec is not None and rec.action == "pick" and "red" in rec.rule and not rec.provisional
+    assert learner.splitter is not None
+    splitter = learner.splitter
+    assert not splitter.review_decisions(len(colors))  # not due before its experiences grow
+    for ep, c in enumerate(["red", "blue", "green", "red"], start=len(colors)):
+        feed(learner, exp(ep, 0, "pick", 1.0 if c == "red" else other, snap(200.0, 50.0, c),
+                          snap(None, holding=True, color=c), terminated=True))
+    learner.plan()
+    n = len(learner.exps)
+    if other == 0.0:
+        assert not splitter.review_decisions(n) and learner.splits == [rec]
+        return
+    off = task.model_copy(deep=True)
+    off.learning.split.decisive = False
+    learner.task = off
+    assert not splitter.review_decisions(n) and learner.splits == [rec]
+    learner.task = task
+    assert splitter.review_decisions(n)
+    assert learner.splits == [] and rep.splits == [] and splitter.merged == [rec]
+    assert rec.merged == n and rec.merged_by == "decision"
+    assert rec.to_dict()["merged_by"] == "decision"
+    assert rep.label(snap(200, 50, "red")) == near
+    for ep, c in enumerate(["red", "blue", "green", "red", "yellow"], start=n):
+        feed(learner, exp(ep, 0, "pick", 1.0 if c == "red" else other, snap(200.0, 50.0, c),
+                          snap(None, holding=True, color=c), terminated=True))
+    learner.plan()
+    assert learner.search_split(len(learner.exps)) is None  # grown, significant, still no decision
+    assert learner.splits == [] and rep.splits == []
+
+
 def test_pooled_split_leaves_states_below_a_provisional_split_alone(
         rep: AcquiredRepresentation) -> None:
     """The pooled test (as in the test above) skips the states below a provisional split: a

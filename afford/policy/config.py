@@ -59,6 +59,11 @@ class SplitConfig(StrictModel):
                          "action's reward experiences pooled over every state where it both "
                          "paid and did not, and split each state the symbol covers "
                          "(afford.policy.splitter; test paper only)")
+    decisive: bool = Field(True, description="merge back a split once the greedy policy "
+                           "(eq. 8) with it merged is the same in every state (both children "
+                           "act as the parent would), reviewed as its parent's experiences grow "
+                           "by retry_growth; a symbol merged so is split again only when the "
+                           "split would change a greedy action (afford.policy.splitter)")
     max_splits: int = Field(8, ge=0, le=1000, description="upper bound on splits per run; "
                                                           "[0, 1000]")
     #: The split classifier's GA is small and plain: one population, no beam-search starts or

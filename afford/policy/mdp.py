@@ -8,7 +8,7 @@ transitions (policy iteration for small models, value iteration for large ones).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -42,27 +42,37 @@ class Tables:
     cnt: np.ndarray          # experiences of the entry
 
 
-def tables(model: Model) -> Tables:
-    """Flatten the model's counts (O(entries))."""
-    states = model.states()
+def tables(model: Model, merge: Mapping[str, str] | None = None) -> Tables:
+    """Flatten the model's counts (O(entries)). ``merge`` maps states to the state they are
+    counted as (a split's children to its parent): the tables of the model with them merged,
+    as if every experience had been labelled so."""
+    merge = merge or {}
+    states = sorted({merge.get(s, s) for s in model.states()}) if merge else model.states()
     index = {s: i for i, s in enumerate(states)}
     n_a = len(model.actions)
     a_idx = {a: j for j, a in enumerate(model.actions)}
     size = len(states) * n_a
     n, r_sum, term = np.zeros(size), np.zeros(size), np.zeros(size)
+    entry: dict[tuple[int, int], int] = {}  # (pair, destination) -> its place in rows / cols
     rows: list[int] = []
     cols: list[int] = []
     cnt: list[int] = []
     for p, a in model.pairs():
-        k = index[p] * n_a + a_idx[a]
-        n[k] = model.count(p, a)
-        r_sum[k] = model.reward_sum(p, a)
+        k = index[merge.get(p, p)] * n_a + a_idx[a]
+        n[k] += model.count(p, a)
+        r_sum[k] += model.reward_sum(p, a)
         cont = model.continue_counts(p, a)
-        term[k] = n[k] - sum(cont.values())
+        term[k] += model.count(p, a) - sum(cont.values())
         for q, c in cont.items():
-            rows.append(k)
-            cols.append(index[q])
-            cnt.append(c)
+            j = index[merge.get(q, q)]
+            at = entry.get((k, j))
+            if at is None:
+                entry[(k, j)] = len(rows)
+                rows.append(k)
+                cols.append(j)
+                cnt.append(c)
+            else:
+                cnt[at] += c
     return Tables(states, index, n_a, n, r_sum, term, np.asarray(rows, dtype=np.intp),
                   np.asarray(cols, dtype=np.intp), np.asarray(cnt, dtype=float))
 

@@ -25,8 +25,9 @@ experiences. When no state has a split of its own, ``split.pooled`` tests an act
 experiences pooled over the states where it both paid and did not, and splits each of them by
 the one symbol (:meth:`Splitter._pooled_split`). With ``split.provisional_alpha`` a covered
 symbol short of significance is split provisionally, tested again as its parent's experiences
-grow, and confirmed or merged back (:meth:`Splitter.review_provisional`). Only the acquired
-representation splits.
+grow, and confirmed or merged back (:meth:`Splitter.review_provisional`). With
+``split.decisive`` a split no greedy action depends on is merged back
+(:meth:`Splitter.review_decisions`). Only the acquired representation splits.
 
 Size: one class, because the two tests, the pooled test, the refits and the provisional reviews
 share its targets, units and examination bookkeeping.
@@ -42,6 +43,8 @@ import numpy as np
 from afford.conditions.ga import evolve
 from afford.conditions.rules import Rule, RuleList, make_test
 from afford.policy.agent import Agent
+from afford.policy.mdp import Tables, solve, tables
+from afford.policy.model import Model
 from afford.policy.splitting import (
     Bipartition,
     Stump,
@@ -52,6 +55,7 @@ from afford.policy.splitting import (
     value_targets,
 )
 from afford.policy.states import AcquiredRepresentation
+from afford.policy.value_iteration import greedy
 
 
 @dataclass
@@ -71,7 +75,10 @@ class SplitRecord:
     pooled: tuple[str, ...] = ()  # the states one pooled test split together (split.pooled)
     provisional: bool = False  # made at alpha < p <= provisional_alpha, not yet confirmed
     confirmed: int | None = None  # experience at which a provisional split reached p <= alpha
-    merged: int | None = None  # experience at which a provisional split was merged back
+    merged: int | None = None  # experience at which the split was merged back
+    #: why: "evidence" (a provisional split failed its test again) or "decision" (no greedy
+    #: action depended on it, split.decisive)
+    merged_by: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d = {"state": self.state, "action": self.action, "kind": self.kind, "rule": self.rule,
@@ -87,6 +94,8 @@ class SplitRecord:
             d["provisional"] = self.provisional
             d["confirmed"] = self.confirmed
             d["merged"] = self.merged
+        if self.merged_by is not None:
+            d["merged_by"] = self.merged_by
         return d
 
 
@@ -110,13 +119,16 @@ class Splitter:
         # the splitter's own stream (spawned: drawing from it never moves the agent's)
         self.rng: np.random.Generator = agent.rng.spawn(1)[0]
         self.splits: list[SplitRecord] = []
-        self.merged: list[SplitRecord] = []  # provisional splits merged back (split.provisional_alpha)
+        self.merged: list[SplitRecord] = []  # splits merged back (provisional_alpha, decisive)
         # (s, a, kind) -> (|E_{a,s}|, destination values, near miss) when last examined
         self._examined: dict[tuple[str, str, str], tuple[int, dict[str, float], bool]] = {}
         self._near = False  # the last examination failed only on significance
         self._v_now: dict[str, float] = {}  # max_b Q(d, b) per state, at the current search
         self._fitted: dict[int, int] = {}  # split index -> |E| when its classifier was fitted
         self._checked: dict[str, int] = {}  # provisional split's state -> |E| when last tested
+        self._decided: dict[str, int] = {}  # split's state -> |E| when its decisions were reviewed
+        #: (s, a, kind) of splits merged back by decision: split again only if it decides
+        self._indecisive: set[tuple[str, str, str]] = set()
 
     # -- targets, units ---------------------------------------------------------------------
     def _targets(self, kind: str, idx: list[int]) -> np.ndarray:
@@ -298,7 +310,7 @@ class Splitter:
     def update(self, n: int) -> bool:
         """One look, every ``split.every`` experiences: review the provisional split, search for a
         new split, else refit the earlier ones. Returns whether the labels changed."""
-        merged = self.review_provisional(n)
+        merged = self.review_provisional(n) or self.review_decisions(n)
         return self.search_split(n) is not None or self.refine_splits() or merged
 
     def search_split(self, n: int) -> SplitRecord | None:
@@ -325,9 +337,13 @@ class Splitter:
                 return self._pooled_split(n, held)
             return None
         rec = best.rec
+        if (rec.state, rec.action, rec.kind) in self._indecisive and \
+                not self._split_decides(rec.state, best.rule_list):
+            return None  # merged back by decision before, and it still decides nothing
         self.rep.add_split(rec.state, best.rule_list)
         self.splits.append(rec)
         self._fitted[len(self.splits) - 1] = len(self.agent.pair_index[(rec.state, rec.action)])
+        self._decided[rec.state] = self._fitted[len(self.splits) - 1]
         if rec.provisional:
             self._checked[rec.state] = self._fitted[len(self.splits) - 1]
         self._examined.clear()
@@ -406,6 +422,7 @@ class Splitter:
                 sizes=(len(ids) - n1, n1), rule_data=rl.to_dict(), p_value=p_value, units=units,
                 pooled=tuple(covered)))
             self._fitted[len(self.splits) - 1] = together  # refit on all of them (_parent_count)
+            self._decided[s] = together
         self._examined.clear()
         self.agent.resplit(tuple(covered))
         return self.splits[-len(covered)]
@@ -438,16 +455,82 @@ class Splitter:
                 if got[2] <= sc.alpha:
                     rec.provisional, rec.confirmed = False, n
                 continue
-            self.rep.remove_split(i)
-            del self.splits[i]
-            self._fitted = {j - (j > i): c for j, c in self._fitted.items() if j != i}
-            rec.provisional, rec.merged = False, n
-            self.merged.append(rec)
-            self._examined.clear()
-            self._examined[(rec.state, rec.action, rec.kind)] = (count, {}, False)
-            self.agent.resplit((rec.state,))
+            self._merge(i, n, count, "evidence")
             return True  # one provisional split at a time (search_split)
         return False
+
+    def _merge(self, i: int, n: int, count: int, by: str) -> None:
+        """Merge split ``i`` back (its children are leaves): remove it, relabel every
+        experience; its (s, a, kind) is examined again only after it grew once more."""
+        rec = self.splits[i]
+        self.rep.remove_split(i)
+        del self.splits[i]
+        self._fitted = {j - (j > i): c for j, c in self._fitted.items() if j != i}
+        rec.provisional, rec.merged, rec.merged_by = False, n, by
+        self.merged.append(rec)
+        self._examined.clear()
+        self._examined[(rec.state, rec.action, rec.kind)] = (count, {}, False)
+        self.agent.resplit((rec.state,))
+
+    # -- decisions (split.decisive) ---------------------------------------------------------
+    def review_decisions(self, n: int) -> bool:
+        """Merge back a split no greedy action depends on (``split.decisive``); returns whether
+        the labels changed.
+
+        Each split whose children are not split again is reviewed each time its parent's
+        experiences grew by ``retry_growth``: the greedy policy (eq. 8, on the plain Q of eq. 9)
+        of the model as it is is compared with that of the model with the split merged back.
+        When every state acts the same, and both children act as the merged parent does, the
+        split changes nothing the agent does: merging it loses no return, saves a state, and
+        undoes a split that significance let through by chance (a value split whose children
+        both go on with ``find``, docs/splitting.md). Its (s, a, kind) is then split again only
+        when the new split would change a greedy action (:meth:`search_split`).
+        """
+        sc = self.agent.task.learning.split
+        if not sc.decisive:
+            return False
+        for i, rec in enumerate(self.splits):
+            if any(r.state.startswith(c) for r in self.splits for c in rec.children):
+                continue  # its children were split again
+            count = self._parent_count(rec)
+            if count < self._decided.get(rec.state, 0) * sc.retry_growth:
+                continue
+            self._decided[rec.state] = count
+            merged = {rec.children[0]: rec.state, rec.children[1]: rec.state}
+            now = self._greedy_policy(tables(self.agent.model))
+            without = self._greedy_policy(tables(self.agent.model, merged))
+            if not _same_policy(now, without, merged):
+                continue
+            self._indecisive.add((rec.state, rec.action, rec.kind))
+            self._merge(i, n, count, "decision")
+            return True  # one merge per look: the policies change with it
+        return False
+
+    def _split_decides(self, state: str, rule_list: RuleList) -> bool:
+        """Whether splitting ``state`` by ``rule_list`` would change a greedy action."""
+        a = self.agent
+        Xs, Xd = a.X_src, a._Xd_buf[: a._nx]
+        self.rep.add_split(state, rule_list)
+        try:
+            src, dest = self.rep.labels_of_features(Xs), self.rep.labels_of_features(Xd)
+        finally:
+            self.rep.remove_split(len(self.rep.splits) - 1)
+        m = Model(a.skills)
+        for e, s, d in zip(a.exps, src, dest, strict=True):
+            m.add(s, e.action, e.reward, d, e.terminated)
+        merged = {f"{state}:0": state, f"{state}:1": state}
+        return not _same_policy(self._greedy_policy(tables(m)),
+                                self._greedy_policy(tables(a.model)), merged)
+
+    def _greedy_policy(self, t: Tables) -> dict[str, str]:
+        """The greedy action (eq. 8, on the plain Q of eq. 9, solved exactly) of every state
+        of the model's tables from which some skill was tried."""
+        a = self.agent
+        n = np.maximum(t.n, 1.0)
+        q = solve(t.r_sum / n, t.rows, t.cols, t.cnt / n[t.rows], len(t.states), t.n_a,
+                  a.gamma, fixed=t.n == 0, fixed_q=0.0, tol=a.PLAN_TOL)
+        tried = t.n.reshape(len(t.states), t.n_a).sum(axis=1) > 0
+        return {s: greedy({s: q[i]}, s, a.skills) for i, s in enumerate(t.states) if tried[i]}
 
     def _parent_pairs(self, rec: SplitRecord) -> list[list[int]]:
         """The experience lists of a split's action in every state now descended from its
@@ -521,6 +604,15 @@ def _score(rec: SplitRecord, bp: Bipartition) -> tuple[float, ...]:
     p = rec.p_value if rec.p_value is not None else 0.0
     return (0.0 if rec.provisional else 1.0, round(rec.coverage, 2), -p,
             1.0 if rec.kind == "reinforcement" else 0.0, -bp.sum_var)
+
+
+def _same_policy(split: dict[str, str], merged: dict[str, str], parent_of: dict[str, str]
+                 ) -> bool:
+    """Whether two greedy policies act the same: ``split`` over the split model's states,
+    ``merged`` over the model with the children in ``parent_of`` merged into their parent."""
+    return all(merged.get(parent_of.get(s, s)) == act for s, act in split.items()) and \
+        all(s in split or any(c in split for c, p in parent_of.items() if p == s)
+            for s in merged)
 
 
 def _balanced(pred: np.ndarray, y: np.ndarray) -> float:

@@ -31,6 +31,7 @@ tasks:                               # each task as shipped and as its posterior
   - ../tasks/forage.yaml                          # the paper's task, next to its ablation below
   - ../tasks/ablations/forage-memoryless.yaml     # ablation: the one default learner with the memoryless greedy policy (greedy.memory: none)
   - ../tasks/ablations/forage-proven.yaml         # ablation: the one default learner without provisional splits (split.provisional_alpha: 0)
+  - ../tasks/ablations/forage-indecisive.yaml     # ablation: the one default learner without decisive reviews (split.decisive: false)
   - ../tasks/ablations/forage-red-memoryless.yaml # the same for forage-red
   - ../tasks/ablations/forage-circle-memoryless.yaml  # the same for forage-circle
 
@@ -38,6 +39,7 @@ reference:                           # every other task's 95% target is its best
   forage: expert                     # as paper.yaml: the hand-designed expert space
   forage-memoryless: expert          # the same
   forage-proven: expert              # the same
+  forage-indecisive: expert          # the same
 
 expected_splits:                     # as paper.yaml: the split each task is built to need
   forage-red: {action: pick, kind: reinforcement, feature: color}            # the colour split by pick's reward
@@ -50,6 +52,7 @@ expected_splits:                     # as paper.yaml: the split each task is bui
   forage: {action: goto, kind: value, feature: size}                         # as paper.yaml: the size split by goto
   forage-memoryless: {action: goto, kind: value, feature: size}              # the same
   forage-proven: {action: goto, kind: value, feature: size}                  # the same
+  forage-indecisive: {action: goto, kind: value, feature: size}              # the same
   forage-red-memoryless: {action: pick, kind: reinforcement, feature: color} # as forage-red
   forage-circle-memoryless: {feature: shape}                                 # as forage-circle
 
