@@ -784,6 +784,40 @@ def test_decisive_merges_back_a_split_no_greedy_action_depends_on(rep: AcquiredR
     assert learner.splits == [] and rep.splits == []
 
 
+def test_a_pooled_split_merged_by_decision_is_not_made_again(rep: AcquiredRepresentation) -> None:
+    """As the pooled test above, but pick pays 0.5 for the other colours: the pooled colour split
+    is made in both states, pick stays best in every child, so the reviews merge both back, and
+    the pooled test, significant again once the experiences grew, splits neither again."""
+    task = TrainConfig(rewards=[{"event": "picked", "color": "red", "reward": 1.0},
+                                {"event": "picked", "reward": 0.5}])
+    learner = Learner(rep, task, np.random.default_rng(3))
+    ep = 0
+
+    def picks(colors: list[str]) -> None:
+        nonlocal ep
+        for holding in (False, True):
+            for c in colors:
+                feed(learner, exp(ep, 0, "pick", 1.0 if c == "red" else 0.5,
+                                  snap(200.0, 50.0, c, holding=holding),
+                                  snap(None, holding=True, color=c), terminated=True))
+                ep += 1
+        learner.plan()
+
+    picks(["red", "green", "red", "blue", "yellow", "red", "green"])
+    rec = learner.search_split(len(learner.exps))
+    assert rec is not None and rec.pooled and len(learner.splits) == 2
+    assert learner.splitter is not None
+    splitter = learner.splitter
+    picks(["red", "blue"])
+    n = len(learner.exps)
+    assert splitter.review_decisions(n) and splitter.review_decisions(n)  # one merge per look
+    assert learner.splits == [] and [r.merged_by for r in splitter.merged] == ["decision"] * 2
+    picks(["red", "green", "blue"])
+    assert learner.search_split(len(learner.exps)) is None and learner.splits == []
+    splitter._indecisive.clear()  # without the record of the merges, the same split returns
+    assert learner.search_split(len(learner.exps)) is not None and len(learner.splits) == 2
+
+
 def test_pooled_split_leaves_states_below_a_provisional_split_alone(
         rep: AcquiredRepresentation) -> None:
     """The pooled test (as in the test above) skips the states below a provisional split: a

@@ -398,8 +398,12 @@ class Splitter:
                 pred = np.asarray(rl.predict(self.agent.X_src[ids])).astype(np.int64)
                 if ys.min() == ys.max() or pred.min() == pred.max():
                     continue
-                if _unit_coverage(pred, ys, self._units_of(ids)) >= sc.coverage:
-                    covered.append(s)
+                if _unit_coverage(pred, ys, self._units_of(ids)) < sc.coverage:
+                    continue
+                if (s, a, "reinforcement") in self._indecisive and \
+                        not self._split_decides(s, rl):
+                    continue  # merged back by decision before, and it still decides nothing
+                covered.append(s)
             if not covered:
                 continue
             score = (round(coverage, 2), -p_value, float(len(covered)), -bp.sum_var)
@@ -422,7 +426,7 @@ class Splitter:
                 sizes=(len(ids) - n1, n1), rule_data=rl.to_dict(), p_value=p_value, units=units,
                 pooled=tuple(covered)))
             self._fitted[len(self.splits) - 1] = together  # refit on all of them (_parent_count)
-            self._decided[s] = together
+            self._decided[s] = len(ids)
         self._examined.clear()
         self.agent.resplit(tuple(covered))
         return self.splits[-len(covered)]
@@ -492,7 +496,9 @@ class Splitter:
         for i, rec in enumerate(self.splits):
             if any(r.state.startswith(c) for r in self.splits for c in rec.children):
                 continue  # its children were split again
-            count = self._parent_count(rec)
+            prefix = rec.state + ":"  # its own state's experiences, pooled or not
+            count = sum(len(ids) for (s, a), ids in self.agent.pair_index.items()
+                        if a == rec.action and s.startswith(prefix))
             if count < self._decided.get(rec.state, 0) * sc.retry_growth:
                 continue
             self._decided[rec.state] = count
