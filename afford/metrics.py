@@ -12,6 +12,10 @@ a share (0.95):
     the first evaluation point from which the return is >= share x reference at *every* later
     evaluation point of the run ("keeps 95% of expert"); None when the last point is below.
 
+*keeps its best* (issue 21's no-collapse measure, on a curve of success shares)
+    once the curve first reaches ``KEEP_SHARE`` (90%) of its own best, it never falls below
+    that again to the end of the run (:func:`keeps_best`).
+
 Both are None when the curve never gets there. They differ: a seed that crosses at 50 and dips
 again at 80 has first crossing 50 and stays-above from its last crossing. A comparison of a
 figure with the paper's "about 75 experiences" must say which one it is.
@@ -76,6 +80,22 @@ def reach(experiences: Sequence[int] | np.ndarray, returns: Sequence[float] | np
                  stays_above(experiences, returns, target))
 
 
+#: The share of its own best a curve must keep once it reached it (issue 21: no collapse).
+KEEP_SHARE = 0.9
+
+
+def keeps_best(values: Sequence[float] | np.ndarray, share: float = KEEP_SHARE
+               ) -> tuple[bool, float]:
+    """Whether the curve, from its first point at >= ``share`` x its best, stays >= that to the
+    end, and its minimum from that point on (a curve that never rises above 0 keeps it)."""
+    v = np.asarray(values, dtype=float)
+    if not v.size:
+        raise ValueError("keeps_best: expected at least one evaluation point, got none")
+    bound = share * float(v.max()) - _ATOL
+    low = float(v[int(np.flatnonzero(v >= bound)[0]):].min())
+    return low >= bound, low
+
+
 def median_reached(values: Sequence[int | None]) -> tuple[float | None, int]:
     """Median over the seeds that got there (None if none did) and how many did.
 
@@ -90,5 +110,5 @@ def median_all(values: Sequence[int | None], never: float) -> float:
     return float(np.median([never if v is None else v for v in values]))
 
 
-__all__ = ["REACH_SHARE", "Reach", "first_crossing", "median_all", "median_reached", "reach",
-           "stays_above"]
+__all__ = ["KEEP_SHARE", "REACH_SHARE", "Reach", "first_crossing", "keeps_best", "median_all",
+           "median_reached", "reach", "stays_above"]

@@ -42,7 +42,16 @@ from rich.table import Table
 
 from afford.config import StrictModel
 from afford.constants import MAX_TASK_EXPERIENCES
-from afford.metrics import REACH_SHARE, Reach, first_crossing, median_all, reach, stays_above
+from afford.metrics import (
+    KEEP_SHARE,
+    REACH_SHARE,
+    Reach,
+    first_crossing,
+    keeps_best,
+    median_all,
+    reach,
+    stays_above,
+)
 from afford.stats import mean_ci  # the one confidence interval (Student t, scipy's quantile)
 
 #: A split record of ``state_space.json`` (state, action, kind, rule, children, experience, ...).
@@ -61,16 +70,19 @@ class Curve:
     states: np.ndarray
     returns: np.ndarray
     splits: np.ndarray
+    success: np.ndarray | None = None  # share of evaluation episodes with a positive return
 
 
 def read_curve(path: Path) -> Curve:
     """A ``learning_curve.csv`` of a train-policy run."""
     with path.open(encoding="utf-8", newline="") as f:
         rows = list(csv.DictReader(f))
+    success = (np.array([float(r["eval_success"]) for r in rows])
+               if rows and "eval_success" in rows[0] else None)  # older runs: no column
     return Curve(np.array([int(r["experiences"]) for r in rows]),
                  np.array([int(r["states_visited"]) for r in rows]),
                  np.array([float(r["eval_return"]) for r in rows]),
-                 np.array([int(r["splits"]) for r in rows]))
+                 np.array([int(r["splits"]) for r in rows]), success)
 
 
 def experiences_to_reach(curve: Curve, target: float) -> int | None:
@@ -170,6 +182,11 @@ class RepSummary:
     finals: list[float] | None = None         # final return per seed
     per_seed: list[Reach] | None = None      # both metrics per seed (None: no positive reference)
     finals_at_500: list[float] | None = None  # return at 500 per seed (None: runs shorter)
+    final_success: float | None = None  # mean final success share (None: curves without it)
+    #: no collapse (afford.metrics.keeps_best): seeds whose success ever rose above 0, and of
+    #: them those that kept >= 90% of their best success to the end (None: curves without it)
+    with_success: int | None = None
+    keep: int | None = None
 
     @property
     def median_first_crossing(self) -> float | None:
@@ -213,6 +230,9 @@ def summarize_task(task: str, curves: dict[str, list[Curve]], splits: dict[str, 
         r300 = [v for c in cs if (v := _value_at(c, 300, "return")) is not None]
         s500 = [v for c in cs if (v := _value_at(c, 500, "states")) is not None]
         r500 = [v for c in cs if (v := _value_at(c, 500, "return")) is not None]
+        succ = [c.success for c in cs if c.success is not None and c.success.size]
+        has = len(succ) == len(cs)
+        rising = [v for v in succ if float(v.max()) > 0]
         rows.append(RepSummary(
             task=task, representation=rep, seeds=len(cs), final_return=m, final_ci_low=lo,
             final_ci_high=hi, reference=ref, reached=len(got),
@@ -224,7 +244,11 @@ def summarize_task(task: str, curves: dict[str, list[Curve]], splits: dict[str, 
             split_rules=[f"{k} [{v}x]" for k, v in rules.most_common()],
             return_at_300=float(np.mean(r300)) if len(r300) == len(cs) else None,
             states_at_500=float(np.mean(s500)) if len(s500) == len(cs) else None,
-            finals=[float(c.returns[-1]) for c in cs], per_seed=per_seed, finals_at_500=r500 if len(r500) == len(cs) else None))
+            finals=[float(c.returns[-1]) for c in cs], per_seed=per_seed,
+            finals_at_500=r500 if len(r500) == len(cs) else None,
+            final_success=float(np.mean([v[-1] for v in succ])) if has else None,
+            with_success=len(rising) if has else None,
+            keep=sum(keeps_best(v)[0] for v in rising) if has else None))
     return rows, ref_name
 
 
@@ -310,7 +334,11 @@ def summary_markdown(name: str, seeds: Sequence[int], exploration_experiences: i
            "best representation. Final "
            "return: mean over seeds with a 95% Student t interval. A row `acquired@N` is "
            "acquired over conditions learned from an N-experience exploration log (another "
-           "labelling; `labellings` of the experiment config).", ""]
+           "labelling; `labellings` of the experiment config). *Final success* is the share "
+           "of evaluation episodes with a positive return at the end (mean over seeds); a seed "
+           f"*keeps {KEEP_SHARE:.0%} of its best* when its success, once it first reached "
+           f"{KEEP_SHARE:.0%} of its own best, never fell below that again (no collapse, "
+           "`afford.metrics.keeps_best`; counted over the seeds whose success rose above 0).", ""]
     for ts in tasks:
         task, rows = ts.task, ts.rows
         md += [f"## Task `{task}` ({ts.experiences} experiences per run)", ""]
@@ -325,15 +353,18 @@ def summary_markdown(name: str, seeds: Sequence[int], exploration_experiences: i
         if ts.expected is not None:
             md.append(f"Expected split (`expected_splits.{task}`): {ts.expected.describe()}; "
                       "*seeds with expected split* counts the seeds whose run made one.")
-        md += ["", "| representation | final return (95% CI) | first crossing, median (crossed) "
+        md += ["", "| representation | final return (95% CI) | final success; seeds keeping "
+               f"{KEEP_SHARE:.0%} of their best | first crossing, median (crossed) "
                "| stays above, median | stays above, mean (reached) | "
                "states at end | seeds with any split | seeds with expected split | "
                "split rules (count) |",
-               "|---|---|---|---|---|---|---|---|---|"]
+               "|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             exp_share = "-" if r.expected_share is None else f"{r.expected_share:.0%}"
+            keep = "-" if r.keep is None else (
+                f"{_n(r.final_success, '.2f')}; {r.keep}/{r.with_success}")
             md.append(f"| {r.representation} | {r.final_return:.3f} ({r.final_ci_low:.3f} .. "
-                      f"{r.final_ci_high:.3f}) | {_median(r.median_first_crossing)} "
+                      f"{r.final_ci_high:.3f}) | {keep} | {_median(r.median_first_crossing)} "
                       f"({r.crossed}/{r.seeds}) | {_median(r.median_stays_above)} | "
                       f"{_n(r.experiences_to_95, '.0f')} "
                       f"({r.reached}/{r.seeds}) | {r.states_final:.1f} | "
@@ -356,7 +387,8 @@ def summary_markdown(name: str, seeds: Sequence[int], exploration_experiences: i
 SUMMARY_CSV_HEADER: tuple[str, ...] = (
     "task", "representation", "seeds", "final_return", "final_ci_low", "final_ci_high",
     "reference_return", "seeds_reached_95", "experiences_to_95", "states_final", "split_share",
-    "expected_split_share", "return_at_300", "states_at_500", "split_rules")
+    "expected_split_share", "return_at_300", "states_at_500", "split_rules", "final_success",
+    "seeds_with_success", "seeds_keep_90")
 
 
 def summary_csv_rows(rows: Sequence[RepSummary]) -> list[list[Any]]:
@@ -368,7 +400,9 @@ def summary_csv_rows(rows: Sequence[RepSummary]) -> list[list[Any]]:
              fmt_value(r.final_ci_low), fmt_value(r.final_ci_high), fmt_value(r.reference),
              r.reached, opt(r.experiences_to_95), fmt_value(r.states_final),
              fmt_value(r.split_share), opt(r.expected_share), opt(r.return_at_300),
-             opt(r.states_at_500), " || ".join(r.split_rules)] for r in rows]
+             opt(r.states_at_500), " || ".join(r.split_rules), opt(r.final_success),
+             "" if r.with_success is None else r.with_success,
+             "" if r.keep is None else r.keep] for r in rows]
 
 
 def _median(x: float | None) -> str:

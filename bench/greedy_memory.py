@@ -38,7 +38,7 @@ import numpy as np
 import afford.train_policy as tp
 from afford.evaluate import Evaluator
 from afford.experiment import experiment_conditions, load_experiment
-from afford.metrics import median_all, reach
+from afford.metrics import keeps_best, median_all, reach
 from afford.tasks import load_task
 from afford.worlds import kind_of, load_world_config
 
@@ -100,14 +100,6 @@ def _one(job: Job) -> dict[str, Any]:
     return rec
 
 
-def _keep(curve: list[float]) -> tuple[bool, float]:
-    """Whether the curve keeps >= 90% of its best once it reaches it, and its minimum after."""
-    best = max(curve)
-    i = next(k for k, x in enumerate(curve) if x >= 0.9 * best)
-    low = min(curve[i:])
-    return low >= 0.9 * best - 1e-12, low
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--experiment", type=Path, default=ROOT / "configs/experiments/minigrid.yaml")
@@ -147,8 +139,8 @@ def main() -> None:
         fin = [r[m][-1] for r in acq]
         fin_l = [r["final_" + m][0] for r in acq]
         ret_l = [r["final_" + m][1] for r in acq]
-        keeps = [_keep(r[m]) for r in acq]
-        keeps_ret = [_keep(r["ret_" + m]) for r in acq]
+        keeps = [keeps_best(r[m]) for r in acq]
+        keeps_ret = [keeps_best(r["ret_" + m]) for r in acq]
         first = [next((n for n, x in zip(r["n"], r[m], strict=True) if x >= 0.9), None)
                  for r in acq]
         print(f"memory {m:<8} success {np.mean(fin):.3f} (task layouts), {np.mean(fin_l):.3f} "
