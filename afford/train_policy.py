@@ -330,6 +330,6 @@ def summary_table(result: TrainResult) -> Table:
     for r in result.merged:
         t.add_row(f"  merged back @{r.merged}",
                   f"{r.state} by {r.action} (made @{r.experience}, merged by "
-                  f"{r.merged_by or 'evidence'}): {r.rule}")
+                  f"{r.merged_by}): {r.rule}")
     t.add_row("run folder", str(result.run_dir))
     return t

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from afford.policy.explore import make_explorer
-from afford.policy.mdp import TableCache, solve
+from afford.policy.mdp import TableCache, solve_mean
 from afford.policy.model import Model
 from afford.policy.states import AcquiredRepresentation, Representation
 from afford.policy.value_iteration import PrioritizedSweeping, greedy, optimistic_q
@@ -112,10 +112,8 @@ class Agent:
         key = (self.split_version, len(self.model))
         if self._greedy_key != key:
             t = self._greedy_tables.get(self)
-            n = np.maximum(t.n, 1.0)
-            reward = t.r_sum / n - beta * self.r_range / np.sqrt(n)
-            q = solve(reward, t.rows, t.cols, t.cnt / n[t.rows], len(t.states), t.n_a,
-                      self.gamma, fixed=t.n == 0, fixed_q=0.0, tol=self.PLAN_TOL)
+            q = solve_mean(t, self.gamma, -(beta * self.r_range / np.sqrt(np.maximum(t.n, 1.0))),
+                           tol=self.PLAN_TOL)
             q.flags.writeable = False
             self._greedy_key, self._greedy_q = key, {s: q[i] for i, s in enumerate(t.states)}
         return self._greedy_q
@@ -170,6 +168,11 @@ class Agent:
         """Feature rows of every experience's source snapshot (acquired only)."""
         return self._Xs_buf[: self._nx]
 
+    @property
+    def X_dest(self) -> np.ndarray:
+        """Feature rows of every experience's destination snapshot (acquired only)."""
+        return self._Xd_buf[: self._nx]
+
     def resplit(self, states: tuple[str, ...]) -> None:
         """A split or refit of ``states`` was made: a new split version (the evaluator's and the
         explorers' cache key; ``split_parents`` names what it changed), then :meth:`relabel`."""
@@ -179,9 +182,8 @@ class Agent:
 
     def relabel(self) -> None:
         """After a split: recompute every experience's labels and rebuild the model."""
-        Xs, Xd = self._Xs_buf[: self._nx], self._Xd_buf[: self._nx]
-        self.src_labels = self.rep.labels_of_features(Xs)  # type: ignore[attr-defined]
-        self.dest_labels = self.rep.labels_of_features(Xd)  # type: ignore[attr-defined]
+        self.src_labels = self.rep.labels_of_features(self.X_src)  # type: ignore[attr-defined]
+        self.dest_labels = self.rep.labels_of_features(self.X_dest)  # type: ignore[attr-defined]
         self.model.clear()
         self.pair_index = {}
         for i, (e, s, d) in enumerate(zip(self.exps, self.src_labels, self.dest_labels,

@@ -53,7 +53,7 @@ from typing import Protocol
 import numpy as np
 
 from afford.policy.config import LearningConfig
-from afford.policy.mdp import ExperienceSource, TableCache, solve
+from afford.policy.mdp import ExperienceSource, TableCache, solve, solve_mean
 from afford.policy.value_iteration import greedy
 
 
@@ -236,17 +236,14 @@ class MBIEExplorer(Explorer):
 
     def _plan(self, agent: AgentView, key: tuple[int, int]) -> None:
         t = self._tables.get(agent)
-        n_s, n_a = len(t.states), t.n_a
+        n_s = len(t.states)
         beta = self.lc.mbie.beta * (agent.r_hi - agent.r_lo)
-        untried = t.n == 0
-        n = np.maximum(t.n, 1.0)
-        reward = t.r_sum / n + beta / np.sqrt(n)
         v_max = (agent.r_max + beta) / (1.0 - agent.gamma)
         v0 = None
         if self._v is not None and key[0] == (self._key or (-1, 0))[0] and len(self._v) == n_s:
             v0 = self._v  # warm start (same states, one more experience)
-        q = solve(reward, t.rows, t.cols, t.cnt / n[t.rows], n_s, n_a, agent.gamma,
-                  fixed=untried, fixed_q=v_max, v0=v0)
+        q = solve_mean(t, agent.gamma, beta / np.sqrt(np.maximum(t.n, 1.0)), untried_q=v_max,
+                       v0=v0)
         q.flags.writeable = False
         self._key = key
         self._q = {s: q[i] for i, s in enumerate(t.states)}

@@ -219,6 +219,16 @@ def solve(reward: np.ndarray, rows: np.ndarray, cols: np.ndarray, probs: np.ndar
                             max_iter)
 
 
+def solve_mean(t: Tables, gamma: float, bonus: np.ndarray | None = None, untried_q: float = 0.0,
+               v0: np.ndarray | None = None, tol: float = 1e-6) -> np.ndarray:
+    """:func:`solve` on the tables' mean model (eq. 10-12: mean reward, transition
+    frequencies), ``bonus`` added to each pair's mean reward; untried pairs keep ``untried_q``."""
+    n = np.maximum(t.n, 1.0)
+    reward = t.r_sum / n if bonus is None else t.r_sum / n + bonus
+    return solve(reward, t.rows, t.cols, t.cnt / n[t.rows], len(t.states), t.n_a, gamma,
+                 fixed=t.n == 0, fixed_q=untried_q, v0=v0, tol=tol)
+
+
 def _policy_iteration(reward: np.ndarray, rows: np.ndarray, cols: np.ndarray,
                       probs: np.ndarray, n_s: int, n_a: int, gamma: float,
                       fixed: np.ndarray | None, fixed_q: float, v0: np.ndarray | None,
@@ -282,4 +292,5 @@ def _value_iteration(reward: np.ndarray, rows: np.ndarray, cols: np.ndarray, pro
     return q.reshape(n_s, n_a)
 
 
-__all__: Sequence[str] = ["DENSE_STATES", "ExperienceSource", "TableCache", "Tables", "solve", "tables"]
+__all__: Sequence[str] = ["DENSE_STATES", "ExperienceSource", "TableCache", "Tables", "solve",
+                          "solve_mean", "tables"]

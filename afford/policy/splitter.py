@@ -43,7 +43,7 @@ import numpy as np
 from afford.conditions.ga import evolve
 from afford.conditions.rules import Rule, RuleList, make_test
 from afford.policy.agent import Agent
-from afford.policy.mdp import Tables, solve, tables
+from afford.policy.mdp import Tables, solve_mean, tables
 from afford.policy.model import Model
 from afford.policy.splitting import (
     Bipartition,
@@ -55,7 +55,7 @@ from afford.policy.splitting import (
     value_targets,
 )
 from afford.policy.states import AcquiredRepresentation
-from afford.policy.value_iteration import greedy
+from afford.policy.value_iteration import policy
 
 
 @dataclass
@@ -496,9 +496,8 @@ class Splitter:
         for i, rec in enumerate(self.splits):
             if any(r.state.startswith(c) for r in self.splits for c in rec.children):
                 continue  # its children were split again
-            prefix = rec.state + ":"  # its own state's experiences, pooled or not
-            count = sum(len(ids) for (s, a), ids in self.agent.pair_index.items()
-                        if a == rec.action and s.startswith(prefix))
+            # its own state's experiences, pooled or not
+            count = sum(len(ids) for ids in self._pairs_below((rec.state + ":",), rec.action))
             if count < self._decided.get(rec.state, 0) * sc.retry_growth:
                 continue
             self._decided[rec.state] = count
@@ -515,10 +514,9 @@ class Splitter:
     def _split_decides(self, state: str, rule_list: RuleList) -> bool:
         """Whether splitting ``state`` by ``rule_list`` would change a greedy action."""
         a = self.agent
-        Xs, Xd = a.X_src, a._Xd_buf[: a._nx]
         self.rep.add_split(state, rule_list)
         try:
-            src, dest = self.rep.labels_of_features(Xs), self.rep.labels_of_features(Xd)
+            src, dest = self.rep.labels_of_features(a.X_src), self.rep.labels_of_features(a.X_dest)
         finally:
             self.rep.remove_split(len(self.rep.splits) - 1)
         m = Model(a.skills)
@@ -531,20 +529,20 @@ class Splitter:
     def _greedy_policy(self, t: Tables) -> dict[str, str]:
         """The greedy action (eq. 8, on the plain Q of eq. 9, solved exactly) of every state
         of the model's tables from which some skill was tried."""
-        a = self.agent
-        n = np.maximum(t.n, 1.0)
-        q = solve(t.r_sum / n, t.rows, t.cols, t.cnt / n[t.rows], len(t.states), t.n_a,
-                  a.gamma, fixed=t.n == 0, fixed_q=0.0, tol=a.PLAN_TOL)
+        q = solve_mean(t, self.agent.gamma, tol=self.agent.PLAN_TOL)
         tried = t.n.reshape(len(t.states), t.n_a).sum(axis=1) > 0
-        return {s: greedy({s: q[i]}, s, a.skills) for i, s in enumerate(t.states) if tried[i]}
+        return policy({s: q[i] for i, s in enumerate(t.states) if tried[i]}, self.agent.skills)
 
     def _parent_pairs(self, rec: SplitRecord) -> list[list[int]]:
         """The experience lists of a split's action in every state now descended from its
         parent (splits only add suffixes); for a pooled split, from every state it was made in
         together."""
-        prefixes = tuple(s + ":" for s in (rec.pooled or (rec.state,)))
+        return self._pairs_below(tuple(s + ":" for s in (rec.pooled or (rec.state,))), rec.action)
+
+    def _pairs_below(self, prefixes: tuple[str, ...], action: str) -> list[list[int]]:
+        """The experience lists of ``action`` in every state whose label starts with a prefix."""
         return [ids for (s, a), ids in self.agent.pair_index.items()
-                if a == rec.action and s.startswith(prefixes)]
+                if a == action and s.startswith(prefixes)]
 
     def _parent_experiences(self, rec: SplitRecord) -> list[int]:
         """E_{a,s} of a split's parent state (:meth:`_parent_pairs`), in log order."""
@@ -614,11 +612,10 @@ def _score(rec: SplitRecord, bp: Bipartition) -> tuple[float, ...]:
 
 def _same_policy(split: dict[str, str], merged: dict[str, str], parent_of: dict[str, str]
                  ) -> bool:
-    """Whether two greedy policies act the same: ``split`` over the split model's states,
-    ``merged`` over the model with the children in ``parent_of`` merged into their parent."""
-    return all(merged.get(parent_of.get(s, s)) == act for s, act in split.items()) and \
-        all(s in split or any(c in split for c, p in parent_of.items() if p == s)
-            for s in merged)
+    """Whether two greedy policies of the same experiences act the same: ``split`` over the
+    split model's states, ``merged`` over the model with the children in ``parent_of`` merged
+    into their parent (so every state of ``merged`` is, or is the parent of, one of ``split``)."""
+    return all(merged.get(parent_of.get(s, s)) == act for s, act in split.items())
 
 
 def _balanced(pred: np.ndarray, y: np.ndarray) -> float:
