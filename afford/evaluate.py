@@ -55,7 +55,7 @@ class Evaluator:
 
     def _run(self, agent: Agent, i: int) -> _Episode:
         cfg = self.task.learning.greedy
-        policy = GreedyPolicy(agent, cfg.memory, near=cfg.near)
+        policy = GreedyPolicy(agent, cfg.memory, near=cfg.near, unchanged=cfg.unchanged)
         end = run_episode(self.world, self.task, policy,
                           episode_rng(self.task.evaluation.seed, i), index=i,
                           sinks=(_Rewards(policy),))

@@ -26,7 +26,9 @@ Rng = np.random.Generator
 #: A world's decoder of logged snapshots (``Snapshot.to_dict`` inverted).
 SnapshotDecoder = Callable[[JSONDict], Any]
 #: What an evaluation episode saw in a state: one (skill, L) per time it left the state with
-#: skill and came back L skills later with nothing gained, sorted (afford.policy.greedy).
+#: skill and came back L skills later with nothing gained, and one (skill, 0) per skill that came
+#: back at once to the observation the episode is in now, unchanged (greedy.unchanged), sorted
+#: (afford.policy.greedy).
 Context = tuple[tuple[str, int], ...]
 #: One greedy decision of an evaluation episode: (internal state, its Context, the action taken)
 #: (afford.policy.greedy.GreedyPolicy).

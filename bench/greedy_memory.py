@@ -18,7 +18,8 @@ Prints per memory: the mean final success (share of evaluation episodes with a p
 and return on the task's layouts and on ``--layouts``; seeds at >= 90% success at the end; the
 median first evaluation point at >= 90% success; the seeds that keep >= 90% of their best success
 once they reach it, and of their best return (issue 21's no-collapse measure: the minimum
-success after that point is printed per seed); with ``--reference expert`` also the first crossing and stays-above of 95% of the expert's
+success after that point is printed per seed); each memory after the first against the first,
+evaluation point by evaluation point (the same agent, so a memory that caused a dip shows below); with ``--reference expert`` also the first crossing and stays-above of 95% of the expert's
 mean final return (the expert trained on the same seeds, each memory its own reference).
 """
 
@@ -151,6 +152,16 @@ def main() -> None:
               f" of best return {sum(k for k, _ in keeps_ret)}/{len(acq)}")
         print(f"  per seed final ({args.layouts}): " + " ".join(f"{x:.2f}" for x in fin_l))
         print("  per seed min after 90% of best: " + " ".join(f"{lo:.2f}" for _, lo in keeps))
+        if m != memories[0]:  # paired, point by point, on the same training runs
+            diff = [(y - x, r["seed"], n) for r in acq
+                    for n, x, y in zip(r["n"], r[memories[0]], r[m], strict=True)]
+            below = [d for d in diff if d[0] < -1e-9]
+            worst = min(below, default=None)
+            print(f"  against {memories[0]} at the same evaluation points: below at "
+                  f"{len(below)}, above at {sum(d[0] > 1e-9 for d in diff)}, equal at "
+                  f"{sum(abs(d[0]) <= 1e-9 for d in diff)}" + (
+                      f" (largest drop {worst[0]:.2f}: seed {worst[1]} at {worst[2]})"
+                      if worst else ""))
         if args.reference:
             ref = float(np.mean([r["ret_" + m][-1] for r in results
                                  if r["rep"] == args.reference]))

@@ -176,3 +176,42 @@ def test_loops_memory_never_turns_to_a_skill_worth_less_than_the_best() -> None:
     back = (("look", 1), ("wait", 2))
     assert decide(agent, "loops", "s", back, 0.05) in ("look", "wait")
     assert decide(agent, "loops", "s", back, 1.0) in ("look", "wait")
+
+
+def test_a_skill_that_came_back_to_the_same_observation_is_worth_0_there() -> None:
+    """goto from v ends the episode in 1 of 4 tries, else stays; find always stays (it shows
+    another object: a new feature row, the same state). x_goto = 0.25 / (1 - 0.9 * 3/4) =
+    0.769; after one return, 0.2 / (1 - 0.9 * 4/5) = 0.714, still goto, and find, which never
+    leaves v, is worth 0. ``greedy.unchanged``: a goto that came back to the row it left is worth
+    0 in that row, so the policy takes find (the fewest returns among skills at 0), and goto
+    again once find shows a new row. Without it, or without a feature row, goto again."""
+    rows = ([(0, 0, "goto", "v", "end")] + [(e, 0, "goto", "v", "v") for e in (1, 2, 3)]
+            + [(e, 0, "find", "v", "v") for e in (4, 5, 6, 7)])
+    agent = _agent(rows, ("find", "goto"))
+    assert decide(agent, "loops", "v", (), 0.05) == "goto"
+    assert decide(agent, "loops", "v", (("goto", 1),), 0.05) == "goto"
+    assert decide(agent, "loops", "v", (("goto", 0), ("goto", 1)), 0.05) == "find"
+    rows_seen = [np.array([1.0, np.nan]), np.array([1.0, np.nan]), np.array([2.0, np.nan]),
+                 np.array([2.0, np.nan])]
+    for unchanged, with_rows, want in ((True, True, ["goto", "find", "goto", "find"]),
+                                       (False, True, ["goto", "goto", "goto", "goto"]),
+                                       (True, False, ["goto", "goto", "goto", "goto"])):
+        seen = iter(rows_seen)
+        agent.label = lambda snap, seen=seen, rows=with_rows: (  # type: ignore[method-assign]
+            snap, next(seen) if rows else None)
+        policy = GreedyPolicy(agent, "loops", near=0.05, unchanged=unchanged)
+        got = []
+        for _ in range(4):
+            got.append(policy.act("v"))
+            policy.observe(0.0)
+        assert got == want, (unchanged, with_rows)
+        if unchanged and with_rows:  # goto came back unchanged in the second row too
+            assert policy.choices[-1][1] == (("find", 1), ("goto", 0), ("goto", 1), ("goto", 1))
+    # a return after a longer loop is not blamed on the skill: another state's skill may have
+    # undone what it did
+    agent.label = lambda snap: (snap, np.array([1.0]))  # type: ignore[method-assign]
+    policy = GreedyPolicy(agent, "loops", near=0.05, unchanged=True)
+    for state in ("v", "w", "v"):
+        policy.act(state)
+        policy.observe(0.0)
+    assert policy.choices[-1][1:] == ((("goto", 2),), "goto")

@@ -127,6 +127,10 @@ class GreedyConfig(StrictModel):
                              "one step, ties to the skill that came back least (the rule "
                              "before); stays: only a skill that left the state as it was at "
                              "once")
+    unchanged: bool = Field(
+        True, description="with a memory: a skill that came back at once, nothing gained, to "
+                          "the very feature row it left (acquired representation only) is worth "
+                          "0 while the episode sees that row (afford.policy.greedy)")
     near: float = Field(
         0.05, ge=0, le=1, allow_inf_nan=False,
         description="memory loops: after a return, skills whose value is within near * "

@@ -14,6 +14,15 @@ the skill it left with that came back, after as many steps as the loop took, the
 is solved again with it, and a skill nearly as good that came back less is tried first.
 ``memory: episode`` (the rule before) counts each return as a stay of one step; ``memory:
 stays`` counts only a skill that left the state as it was at once (ablations).
+
+With ``greedy.unchanged`` (the default) a skill that came back at once (the next decision) to
+the very observation it left (the same feature row, acquired representation only) changed
+nothing the agent can see, so it is worth 0 for as long as the episode sees that observation
+(docs/exploration.md, *Unchanged observations*). A longer loop is not blamed so: other skills
+on the way may have undone what it did (DoorKey's pick, then drop). In forage, before the size
+split, a ``goto`` to a large object comes back at once to the same row, and ``find``, which shows
+another object, is taken; the count alone went on with ``goto``, since 20 returns barely move
+a pair tried 20 times.
 """
 
 from __future__ import annotations
@@ -57,7 +66,8 @@ def decide(agent: Agent, memory: str, state: str, context: Context, near: float 
       the higher x_b, then the earlier skill: after a return, a skill about as good as the one that
       looped is tried before the loop is gone round again. (With ``greedy.pessimism`` > 0 the
       other states' values are the lower-confidence ones and this state's x_b use the plain
-      mean reward.)
+      mean reward.) An entry ``(b, 0)`` (``greedy.unchanged``) says b came back to the
+      observation the episode is in now, unchanged: b is worth 0.
     - ``stays`` (an ablation): an entry only when b left ``state`` as it was at once, one step
       of discount, no k_b > n_b bound, and equal x_b go to the earlier skill.
     """
@@ -69,12 +79,12 @@ def decide(agent: Agent, memory: str, state: str, context: Context, near: float 
     xs: list[tuple[float, int]] = []  # (x_b, k_b) per skill
     for b in agent.skills:
         x = 0.0
-        back = [length for skill, length in context if skill == b]
+        back = [length for skill, length in context if skill == b and length > 0]
         k = len(back)
         n = 0
         if model.tried(state, b):
             n, r_sum, cont = model.backup_terms(state, b)
-        if n > 0 and (stays or k <= n):
+        if n > 0 and (stays or k <= n) and (b, 0) not in context:
             leave = sum(c * float(np.max(q[d])) for d, c in cont.items()
                         if d != state and d in q)
             stay = cont.get(state, 0)
@@ -104,24 +114,32 @@ class GreedyPolicy:
 
     With a memory it needs the rewards: whoever runs the episode calls
     :meth:`observe` after each step (evaluation does, :mod:`afford.evaluate`); a step it is not
-    told of counts as no reward.
+    told of counts as no reward. With ``unchanged`` (``greedy.unchanged``), a skill that came back
+    at once to the feature row it left is marked ``(b, 0)`` in the context of every later
+    decision in that state and row.
     """
 
     agent: Agent
     memory: str = "none"  # greedy.memory
     near: float = 0.0  # greedy.near (memory loops)
+    unchanged: bool = False  # greedy.unchanged
     choices: list[GreedyChoice] = field(default_factory=list)
     _stayed: dict[str, Context] = field(default_factory=dict)  # state -> (skill, L) of each
     # time the episode left it with skill and came back to it L skills later, nothing gained
     _last: dict[str, int] = field(default_factory=dict)  # state -> its latest choice's index
     _gain: list[float] = field(default_factory=lambda: [0.0])  # reward summed before choice i
+    _seen: list[bytes | None] = field(default_factory=list)  # the feature row of choice i
+    _dead: dict[tuple[str, bytes], set[str]] = field(default_factory=dict)  # (state, row) ->
+    # the skills that came back to it unchanged
 
     def observe(self, reward: float) -> None:
         """The reward of the step the latest choice took."""
         self._gain.append(self._gain[-1] + reward)
 
     def act(self, snapshot: Any) -> str:
-        state, _ = self.agent.label(snapshot)
+        state, x = self.agent.label(snapshot)
+        # the row as bytes, so that nan (a feature that does not apply) equals nan
+        row = None if x is None else np.isnan(x).tobytes() + np.nan_to_num(x, nan=0.0).tobytes()
         context: Context = ()
         if self.memory != "none":
             now = len(self.choices)
@@ -136,8 +154,13 @@ class GreedyPolicy:
             if came_back:
                 entry = (self.choices[last][2], now - last)
                 self._stayed[state] = self._stayed.get(state, ()) + (entry,)
+                if self.unchanged and entry[1] == 1 and row is not None \
+                        and self._seen[last] == row:
+                    self._dead.setdefault((state, row), set()).add(entry[0])
             self._last[state] = now
-            context = tuple(sorted(self._stayed.get(state, ())))
+            dead = () if row is None else tuple((b, 0) for b in self._dead.get((state, row), ()))
+            context = tuple(sorted(self._stayed.get(state, ()) + dead))
+        self._seen.append(row)
         action = decide(self.agent, self.memory, state, context, self.near)
         self.choices.append((state, context, action))
         return action

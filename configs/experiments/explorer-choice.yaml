@@ -4,7 +4,7 @@
 # task runs as shipped (explorer: posterior, epsilon 0, split.test: paper, as forage) and with
 # the settings it shipped before (configs/tasks/ablations/*-rmax.yaml: explorer rmax with its
 # bonus and epsilon, split.test grouped). Run: afford experiment
-# configs/experiments/explorer-choice.yaml (16 seeds x 12 tasks x 4 representations). The same
+# configs/experiments/explorer-choice.yaml (16 seeds x 14 tasks x 4 representations). The same
 # conditions as the paper experiment (a 2000-experience random log).
 name: explorer-choice                # label of the experiment (summary title)
 
@@ -32,6 +32,7 @@ tasks:                               # each task as shipped and as its posterior
   - ../tasks/ablations/forage-memoryless.yaml     # ablation: the one default learner with the memoryless greedy policy (greedy.memory: none)
   - ../tasks/ablations/forage-proven.yaml         # ablation: the one default learner without provisional splits (split.provisional_alpha: 0)
   - ../tasks/ablations/forage-indecisive.yaml     # ablation: the one default learner without decisive reviews (split.decisive: false)
+  - ../tasks/ablations/forage-counted.yaml        # ablation: the one default learner without greedy.unchanged (a return to an unchanged observation only counted)
   - ../tasks/ablations/forage-red-memoryless.yaml # the same for forage-red
   - ../tasks/ablations/forage-circle-memoryless.yaml  # the same for forage-circle
 
@@ -40,6 +41,7 @@ reference:                           # every other task's 95% target is its best
   forage-memoryless: expert          # the same
   forage-proven: expert              # the same
   forage-indecisive: expert          # the same
+  forage-counted: expert             # the same
 
 expected_splits:                     # as paper.yaml: the split each task is built to need
   forage-red: {action: pick, kind: reinforcement, feature: color}            # the colour split by pick's reward
@@ -53,6 +55,7 @@ expected_splits:                     # as paper.yaml: the split each task is bui
   forage-memoryless: {action: goto, kind: value, feature: size}              # the same
   forage-proven: {action: goto, kind: value, feature: size}                  # the same
   forage-indecisive: {action: goto, kind: value, feature: size}              # the same
+  forage-counted: {action: goto, kind: value, feature: size}                 # the same
   forage-red-memoryless: {action: pick, kind: reinforcement, feature: color} # as forage-red
   forage-circle-memoryless: {feature: shape}                                 # as forage-circle
 
