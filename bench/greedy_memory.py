@@ -3,7 +3,8 @@
 Run: python bench/greedy_memory.py [--experiment configs/experiments/minigrid.yaml] [--task 0]
                                    [--seeds 16] [--first-seed 0] [--workers 2]
                                    [--labelling 10000] [--memories none,episode,loops]
-                                   [--layouts 100]   (NAME@X sets greedy.near X: loops@0.1)
+                                   [--layouts 100]   (NAME@X sets greedy.near X: loops@0.1;
+                                   NAME/counted sets greedy.unchanged false: loops/counted)
      python bench/greedy_memory.py --experiment configs/experiments/paper.yaml --labelling 2000
                                    --reference expert
 
@@ -52,8 +53,10 @@ def _evaluate(world: Any, task: Any, agent: Any, memory: str, episodes: int) -> 
     """(success share, mean discounted return) of the greedy policy with ``memory``: afford's own
     evaluator on ``episodes`` of the task's fixed layouts."""
     t = task.model_copy(deep=True)
-    name, _, near = memory.partition("@")  # "loops@0.1": greedy.near 0.1
+    spec, counted, _ = memory.partition("/counted")  # "loops/counted": greedy.unchanged false
+    name, _, near = spec.partition("@")  # "loops@0.1": greedy.near 0.1
     t.learning.greedy.memory = name  # type: ignore[assignment]
+    t.learning.greedy.unchanged = not counted
     if near:
         t.learning.greedy.near = float(near)
     t.evaluation.episodes = episodes
@@ -111,7 +114,8 @@ def main() -> None:
     ap.add_argument("--labelling", type=int, default=None,
                     help="exploration experiences of the conditions (default: the experiment's)")
     ap.add_argument("--memories", default="none,episode,loops",
-                    help="greedy.memory values, comma-separated; NAME@X also sets greedy.near X")
+                    help="greedy.memory values, comma-separated; NAME@X also sets greedy.near X, "
+                         "NAME/counted greedy.unchanged false")
     ap.add_argument("--layouts", type=int, default=100)
     ap.add_argument("--json", type=Path, default=None,
                     help="also write every run's evaluation curves to this file")

@@ -138,8 +138,9 @@ class GreedyPolicy:
 
     def act(self, snapshot: Any) -> str:
         state, x = self.agent.label(snapshot)
-        # the row as bytes, so that nan (a feature that does not apply) equals nan
-        row = None if x is None else np.isnan(x).tobytes() + np.nan_to_num(x, nan=0.0).tobytes()
+        row = None  # the feature row as bytes, so that nan (a feature that does not apply) is nan
+        if self.unchanged and x is not None:
+            row = np.isnan(x).tobytes() + np.nan_to_num(x, nan=0.0).tobytes()
         context: Context = ()
         if self.memory != "none":
             now = len(self.choices)
@@ -154,8 +155,7 @@ class GreedyPolicy:
             if came_back:
                 entry = (self.choices[last][2], now - last)
                 self._stayed[state] = self._stayed.get(state, ()) + (entry,)
-                if self.unchanged and entry[1] == 1 and row is not None \
-                        and self._seen[last] == row:
+                if entry[1] == 1 and row is not None and self._seen[last] == row:
                     self._dead.setdefault((state, row), set()).add(entry[0])
             self._last[state] = now
             dead = () if row is None else tuple((b, 0) for b in self._dead.get((state, row), ()))
