@@ -215,3 +215,28 @@ def test_a_skill_that_came_back_to_the_same_observation_is_worth_0_there() -> No
         policy.act(state)
         policy.observe(0.0)
     assert policy.choices[-1][1:] == ((("goto", 2),), "goto")
+
+
+def test_the_backup_terms_decide_reads_are_of_the_agent_as_it_is_now() -> None:
+    """decide solves eq. 9 again from terms the agent keeps per state (Agent.greedy_backups);
+    they are the model's and Q's as they are at the call: after more experiences and a plan,
+    the same context gives the choice of the new model, as a fresh agent given them all would."""
+    first = [(0, 0, "look", "s", "end"), (1, 0, "grab", "s", "end")]
+    more = [(e, 0, "look", "s", "s") for e in (2, 3, 4)]
+    agent = _agent(first, ("look", "grab"))
+    context = (("grab", 1),)
+    assert decide(agent, "loops", "s", context) == "look"
+    assert agent.greedy_backups("s") == ((1, 1.0, 0.0, 0), (1, 1.0, 0.0, 0))
+    for ep, st, a, s, d in more:  # look now stays in s 3 times in 4
+        agent.add(Experience(episode=ep, step=st, action=a, outcome="success", degree=1.0,
+                             reward=0.0, src=s, dest=d, t_start=0.0, t_end=0.0,
+                             terminated=False, truncated=False, src_state=s, dest_state=d),
+                  None, None)
+    agent.plan()
+    fresh = _agent(first + more, ("look", "grab"))
+    assert agent.greedy_backups("s") == fresh.greedy_backups("s") == ((4, 1.0, 0.0, 3),
+                                                                      (1, 1.0, 0.0, 0))
+    # look: 0.25 / (1 - 0.9 * 3/4) = 0.769; grab, back once: 0.5 / (1 - 0.9 / 2) = 0.909
+    assert decide(agent, "loops", "s", context) == "grab"
+    for ctx in ((), context, (("grab", 1), ("look", 1))):
+        assert decide(agent, "loops", "s", ctx) == decide(fresh, "loops", "s", ctx)

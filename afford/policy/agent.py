@@ -70,6 +70,10 @@ class Agent:
         self._greedy_tables = TableCache()
         self._greedy_key: tuple[int, int] | None = None
         self._greedy_q: dict[str, np.ndarray] = {}
+        # the per-state backup terms of greedy_q (greedy.decide) and the model they are of
+        self._backups_key: tuple[int, int, int] | None = None
+        self._plans = 0  # calls of plan(): Q may have changed
+        self._backups: dict[str, tuple[tuple[int, float, float, int], ...]] = {}
         self._changed: list[str] = []  # sources / destinations added since the last plan()
         self._new_dests: list[str] = []
 
@@ -118,6 +122,30 @@ class Agent:
             self._greedy_key, self._greedy_q = key, {s: q[i] for i, s in enumerate(t.states)}
         return self._greedy_q
 
+    def greedy_backups(self, state: str) -> tuple[tuple[int, float, float, int], ...]:
+        """Per skill (in ``skills`` order), the terms of eq. 9 for (``state``, b) on
+        :meth:`greedy_q` that :func:`afford.policy.greedy.decide` solves again with an episode's
+        memory: (n_b = |E_{b,state}|, R_b = their reward sum, M_b = sum_{d != state} c_b(d)
+        max_a Q(d, a) over the non-terminated destinations d in Q, s_b = c_b(state)); all 0
+        for an untried skill. Computed once per state, model and plan (split version,
+        experiences, :meth:`plan` calls): an evaluation asks for the same states over and over."""
+        key = (self.split_version, len(self.model), self._plans)
+        if self._backups_key != key:
+            self._backups_key, self._backups = key, {}
+        terms = self._backups.get(state)
+        if terms is None:
+            q, model, rows = self.greedy_q(), self.model, []
+            for b in self.skills:
+                if not model.tried(state, b):
+                    rows.append((0, 0.0, 0.0, 0))
+                    continue
+                n, r_sum, cont = model.backup_terms(state, b)
+                leave = sum(c * float(np.max(q[d])) for d, c in cont.items()
+                            if d != state and d in q)
+                rows.append((n, r_sum, leave, cont.get(state, 0)))
+            terms = self._backups[state] = tuple(rows)
+        return terms
+
     # -- learning ------------------------------------------------------------------------------
     def add(self, exp: Experience, xs: np.ndarray | None, xd: np.ndarray | None) -> None:
         self.exps.append(exp)
@@ -159,6 +187,7 @@ class Agent:
             for planner in self._planners:
                 planner.update(self._changed, self._new_dests)
         self._changed, self._new_dests = [], []
+        self._plans += 1
         self.Q = self._planners[-1].Q
         if self.explorer.reads_optimistic_q:
             self.Q_opt = self._planners[0].Q

@@ -73,21 +73,14 @@ def decide(agent: Agent, memory: str, state: str, context: Context, near: float 
     """
     if memory == "none" or not context:
         return agent.greedy_action(state)
-    q = agent.greedy_q()
-    gamma, model = agent.gamma, agent.model
+    gamma = agent.gamma
     stays, loops = memory == "stays", memory == "loops"
     xs: list[tuple[float, int]] = []  # (x_b, k_b) per skill
-    for b in agent.skills:
+    for b, (n, r_sum, leave, stay) in zip(agent.skills, agent.greedy_backups(state), strict=True):
         x = 0.0
         back = [length for skill, length in context if skill == b and length > 0]
         k = len(back)
-        n = 0
-        if model.tried(state, b):
-            n, r_sum, cont = model.backup_terms(state, b)
         if n > 0 and (stays or k <= n) and (b, 0) not in context:
-            leave = sum(c * float(np.max(q[d])) for d, c in cont.items()
-                        if d != state and d in q)
-            stay = cont.get(state, 0)
             if loops:
                 g = (gamma * stay + sum(gamma ** length for length in back)) / (n + k)
             else:
