@@ -49,9 +49,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT / "bench"]
 
 
-def _evaluate(world: Any, task: Any, agent: Any, memory: str, episodes: int) -> tuple[float, float]:
-    """(success share, mean discounted return) of the greedy policy with ``memory``: afford's own
-    evaluator on ``episodes`` of the task's fixed layouts."""
+def _task_with(task: Any, memory: str, episodes: int) -> Any:
+    """The task with the greedy policy ``memory`` names, evaluated on ``episodes`` layouts."""
     t = task.model_copy(deep=True)
     spec, counted, _ = memory.partition("/counted")  # "loops/counted": greedy.unchanged false
     name, _, near = spec.partition("@")  # "loops@0.1": greedy.near 0.1
@@ -60,8 +59,14 @@ def _evaluate(world: Any, task: Any, agent: Any, memory: str, episodes: int) -> 
     if near:
         t.learning.greedy.near = float(near)
     t.evaluation.episodes = episodes
-    ev = Evaluator(world, t)
+    return t
+
+
+def _evaluate(ev: Evaluator, agent: Any) -> tuple[float, float]:
+    """(success share, mean discounted return) of the greedy policy: afford's own evaluator
+    (its cache re-simulates only the episodes whose choices changed since the last call)."""
     mean, _lo, _hi = ev.evaluate(agent)
+    episodes = ev.task.evaluation.episodes
     return sum(ev.cache[i].discounted_return > 0 for i in range(episodes)) / episodes, mean
 
 
@@ -78,6 +83,7 @@ def _one(job: Job) -> dict[str, Any]:
     rec: dict[str, Any] = {"seed": seed, "rep": rep, "n": [],
                            **{m: [] for m in memories}, **{"ret_" + m: [] for m in memories}}
     held: dict[str, Any] = {}
+    evaluators: dict[str, Evaluator] = {}  # per memory, kept along the run
 
     class _Every(Evaluator):  # the shipped evaluation, and each memory's beside it
         def evaluate(self, agent: Any) -> tuple[float, float, float]:
@@ -85,7 +91,10 @@ def _one(job: Job) -> dict[str, Any]:
             held["world"], held["agent"] = self.world, agent
             rec["n"].append(len(agent.exps))
             for m in memories:
-                s, r = _evaluate(self.world, self.task, agent, m, self.task.evaluation.episodes)
+                if m not in evaluators:
+                    evaluators[m] = Evaluator(self.world, _task_with(
+                        self.task, m, self.task.evaluation.episodes))
+                s, r = _evaluate(evaluators[m], agent)
                 rec[m].append(s)
                 rec["ret_" + m].append(r)
             return out
@@ -99,7 +108,8 @@ def _one(job: Job) -> dict[str, Any]:
     finally:
         tp.Evaluator = saved
     for m in memories:
-        rec["final_" + m] = _evaluate(held["world"], task, held["agent"], m, layouts)
+        rec["final_" + m] = _evaluate(Evaluator(held["world"], _task_with(task, m, layouts)),
+                                      held["agent"])
     rec["seconds"] = time.perf_counter() - t0
     return rec
 

@@ -1,10 +1,11 @@
 """Diagnostic: how much evidence the first split has, and the earliest it could be significant.
 
 Run: python bench/split_evidence.py [--seeds N] [--experiences N] [--labelling 2000|5000]
+                                   [--task forage|forage-red|forage-circle] [--action pick]
 
 The conditions are learned exactly as ``afford experiment`` learns them
 (:func:`afford.experiment.experiment_conditions`). For each seed the acquired representation is
-trained on ``forage`` (shipped config, test ``paper``), and every look of the splitter's one-test
+trained on ``--task`` (default ``forage``; shipped config, test ``paper``), and every look of the splitter's one-test
 search at a (state, action, value/reinforcement) candidate is recorded: experiences so far,
 episodes begun, the candidate's experiences and units (one per episode and target object,
 docs/splitting.md) and how many units are in the smaller block.
@@ -38,30 +39,33 @@ from afford.worlds import load_world_config
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "configs" / "experiments" / "paper.yaml"
 WORLD = ROOT / "configs" / "world" / "foraging.yaml"
-TASK = ROOT / "configs" / "tasks" / "forage.yaml"
+TASKS = ROOT / "configs" / "tasks"
 
 
-def _one(job: tuple[int, str, int]) -> tuple[int, list[dict[str, Any]], list[tuple[int, str]]]:
-    seed, conditions, n = job
+def _one(job: tuple[int, str, int, str]
+         ) -> tuple[int, list[dict[str, Any]], list[tuple[int, str]]]:
+    seed, conditions, n, task = job
     looks: list[dict[str, Any]] = []
     paper = Splitter._paper
 
-    def spy(self: Splitter, idx: list[int], y: np.ndarray) -> Any:  # noqa: ANN401
+    def spy(self: Splitter, idx: list[int], y: np.ndarray, provisional: bool = False
+            ) -> Any:  # noqa: ANN401
         _xu, share, _count = self._units(idx, y)
         k1 = float(share.sum())
         agent = self.agent
         looks.append({"experience": len(agent.exps), "episodes": agent.exps[-1].episode + 1,
                       "state": agent.src_labels[idx[0]], "action": agent.exps[idx[0]].action,
                       "n": len(idx), "units": len(share),
-                      "minority": int(round(min(k1, len(share) - k1)))})
-        got = paper(self, idx, y)
+                      "minority": int(round(min(k1, len(share) - k1))),
+                      "provisional": provisional})
+        got = paper(self, idx, y, provisional)
         looks[-1]["split"] = got is not None
         return got
 
     Splitter._paper = spy  # type: ignore[method-assign]
     try:
         with tempfile.TemporaryDirectory() as d:
-            res = run_train_policy(load_world_config(WORLD), load_task(TASK), Path(d) / "r",
+            res = run_train_policy(load_world_config(WORLD), load_task(TASKS / f"{task}.yaml"), Path(d) / "r",
                                    representation="acquired", conditions=Path(conditions),
                                    experiences=n, seed=seed, progress=False,
                                    log_experiences=False)
@@ -76,21 +80,25 @@ def main() -> None:
     ap.add_argument("--experiences", type=int, default=300)
     ap.add_argument("--labelling", type=int, default=2000, choices=(2000, 5000))
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--task", default="forage", choices=("forage", "forage-red", "forage-circle"))
+    ap.add_argument("--action", default=None,
+                    help="the first split by this action (default: the first split)")
     args = ap.parse_args()
-    alpha = load_task(TASK).learning.split.alpha
+    alpha = load_task(TASKS / f"{args.task}.yaml").learning.split.alpha
     exp = load_experiment(PAPER)
     with tempfile.TemporaryDirectory() as tmp:
         conds = experiment_conditions(exp, Path(tmp), experiences=args.labelling)
-        jobs = [(s, str(conds), args.experiences) for s in range(args.seeds)]
+        jobs = [(s, str(conds), args.experiences, args.task) for s in range(args.seeds)]
         with ProcessPoolExecutor(max_workers=args.workers) as ex:
             results = list(ex.map(_one, jobs))
-    print(f"forage, acquired, {args.labelling}-experience labelling, {args.seeds} seeds x "
+    print(f"{args.task}, acquired, {args.labelling}-experience labelling, {args.seeds} seeds x "
           f"{args.experiences}; alpha {alpha}: a split needs C(units, minority) >= "
           f"{2 / alpha:.0f}")
     print(f"{'seed':>4} {'first split':>24} {'possible at':>11} {'split at':>8} "
           f"{'episodes':>8} {'units':>5} {'minority':>8}")
     possible, made, episodes = [], [], []
     for seed, looks, splits in results:
+        splits = [x for x in splits if args.action is None or x[1].endswith(f" by {args.action}")]
         if not splits:
             print(f"{seed:>4} {'none':>24}")
             continue
