@@ -117,7 +117,7 @@ class _Explore:
             self.last = (self.cached[1], self.cached[2])
         else:
             self.last = self.agent.label(snapshot)
-        action = self.agent.act(self.last[0])
+        action = self.agent.act(self.last[0], getattr(snapshot, "target", None))
         self.timer[0] += time.perf_counter() - t0
         return action
 

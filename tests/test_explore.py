@@ -308,3 +308,57 @@ def test_pooled_reward_prior_follows_the_task_s_reward_rate(foraging: ForagingCo
     assert isinstance(ex, PosteriorExplorer)
     draws = ex._rewards(agent, np.zeros(4000), np.zeros(4000))
     assert low <= float(np.mean(draws)) <= high
+
+
+def _learned(agent: Agent) -> None:
+    """pick pays 1 in s and stays there (worth ~10); every other skill ends with 0."""
+    for skill in agent.skills:
+        for _ in range(20):
+            if skill == "pick":
+                _step(agent, "s", skill, "s", reward=1.0)
+            else:
+                _step(agent, "s", skill, "end", ended=True)
+
+
+def _step(agent: Agent, state: str, action: str, dest: str, reward: float = 0.0,
+          ended: bool = False) -> None:
+    from afford.types import Experience
+    agent.add(Experience(episode=0, step=len(agent.exps), action=action, outcome="success",
+                         degree=1.0, reward=reward, src=None, dest=None, t_start=0.0, t_end=0.0,
+                         terminated=ended, truncated=False, src_state=state, dest_state=dest),
+              None, None)
+    agent.plan()
+
+
+@pytest.mark.parametrize("explorer", ["posterior", "rmax", "mbie"])
+def test_a_skill_is_taken_once_per_target_in_an_episode(foraging: ForagingConfig,
+                                                        explorer: str) -> None:
+    """learning.once_per_target: in one episode, a skill taken from a state on one target
+    object is not taken there on it again while another skill is left; another target, a new
+    episode, or a snapshot without a target (None) may take it again. Without the rule the
+    explorer repeats its choice: pick pays in s every time."""
+    agent = _agent(foraging, explorer)
+    off = _agent(foraging, explorer, once_per_target=False)
+    for a in (agent, off):
+        _learned(a)
+    assert [off.act("s", 5) for _ in range(3)] == ["pick"] * 3
+    assert agent.act("s", 5) == "pick"
+    _step(agent, "s", "pick", "s", reward=1.0)
+    second = agent.act("s", 5)
+    assert second != "pick"
+    _step(agent, "s", second, "s")
+    third = agent.act("s", 5)
+    assert third not in ("pick", second)
+    assert agent.act("s", 7) == "pick"  # another object
+    assert agent.act("s", None) == "pick"  # no target: no unit to count
+    _step(agent, "s", "find", "end", ended=True)  # the episode ends
+    assert agent.act("s", 5) == "pick"
+
+
+def test_every_skill_taken_on_a_target_leaves_the_choice_to_the_explorer(
+        foraging: ForagingConfig) -> None:
+    agent = _agent(foraging, "rmax")
+    _learned(agent)
+    taken = [agent.act("s", 3) for _ in range(len(agent.skills) + 1)]
+    assert sorted(taken[:4]) == sorted(agent.skills)
+    assert taken[4] == "pick"  # all four taken on it: the explorer's own choice again

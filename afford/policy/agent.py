@@ -74,6 +74,9 @@ class Agent:
         self._backups_key: tuple[int, int, int] | None = None
         self._plans = 0  # calls of plan(): Q may have changed
         self._backups: dict[str, tuple[tuple[int, float, float, int], ...]] = {}
+        # (state, target) -> the skills taken on it in this episode (learning.once_per_target)
+        self._tried_here: dict[tuple[str, Any], frozenset[str]] = {}
+        self._episode_start = -1  # experiences before this episode's first decision
         self._changed: list[str] = []  # sources / destinations added since the last plan()
         self._new_dests: list[str] = []
 
@@ -86,9 +89,25 @@ class Agent:
         return self.rep.label(snap), None
 
     # -- acting --------------------------------------------------------------------------------
-    def act(self, state: str) -> str:
-        """The exploration action in ``state`` (the task's explorer, :mod:`afford.policy.explore`)."""
-        return self.explorer.act(self, state)
+    def act(self, state: str, target: Any = None) -> str:
+        """The exploration action in ``state`` (the task's explorer, :mod:`afford.policy.explore`).
+
+        ``target``: the object the source snapshot's features describe (its optional ``target``
+        attribute; the split test's unit, docs/splitting.md). With ``learning.once_per_target``
+        a skill already taken in this episode from ``state`` on the same target is not taken
+        again while another skill is left: on one object in one episode a second try adds no
+        unit of evidence to any split of the pair, and in a deterministic world it mostly
+        repeats the first (forage-circle: pick a wrong object, drop it, pick it again)."""
+        if (self.episode_ended or not self.exps) and self._episode_start != len(self.exps):
+            self._tried_here = {}  # a new episode begins with this decision
+            self._episode_start = len(self.exps)
+        if target is None or not self.task.learning.once_per_target:
+            return self.explorer.act(self, state)
+        key = (state, target)
+        skip = self._tried_here.get(key, frozenset())
+        action = self.explorer.act(self, state, skip)
+        self._tried_here[key] = skip | {action}
+        return action
 
     @property
     def episode_ended(self) -> bool:

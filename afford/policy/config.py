@@ -153,6 +153,10 @@ class LearningConfig(StrictModel):
     bonus_kind: Literal["count", "ucb"] = Field(
         "count", description="count: bonus * R_max / sqrt(n(s, a)) on tried pairs; ucb: "
                              "bonus * (R_hi - R_lo) * sqrt(ln(N(s) + 1) / (n(s, a) + 1)) on every pair")
+    once_per_target: bool = Field(
+        True, description="the explorer takes a skill at most once per episode from one state on "
+                          "one target object (the snapshot's target, the split test's unit) "
+                          "while another skill is left (afford.policy.agent.Agent.act)")
     posterior: PosteriorConfig = Field(default_factory=PosteriorConfig)
     mbie: MBIEConfig = Field(default_factory=MBIEConfig)
     split: SplitConfig = Field(default_factory=SplitConfig)

@@ -40,7 +40,10 @@ Three explorers, chosen by ``learning.explorer`` of a task config (``forage`` sh
     untried pairs worth ``(R_max + beta * (R_hi - R_lo)) / (1 - gamma)``, so the interval bonus is
     propagated to the states that lead to uncertain pairs.
 
-Every explorer takes a uniformly random action with probability ``epsilon`` first. Ties go to the
+Every explorer takes a uniformly random action with probability ``epsilon`` first. Otherwise it
+chooses among the skills :meth:`afford.policy.agent.Agent.act` does not ask it to skip (with
+``learning.once_per_target``, those already taken in this episode from the state on the same
+target object; all of them once every skill is). Ties go to the
 earliest action (:func:`afford.policy.value_iteration.greedy`). The draws use the agent's own
 ``numpy.random.Generator``, so a run is a function of its seed.
 """
@@ -48,6 +51,7 @@ earliest action (:func:`afford.policy.value_iteration.greedy`). The draws use th
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from collections.abc import Set as AbstractSet
 from typing import Protocol
 
 import numpy as np
@@ -82,13 +86,29 @@ class Explorer:
     def __init__(self, lc: LearningConfig) -> None:
         self.lc = lc
 
-    def act(self, agent: AgentView, state: str) -> str:
+    def act(self, agent: AgentView, state: str, skip: AbstractSet[str] = frozenset()) -> str:
+        """The action in ``state``; ``skip``: skills not to take unless every skill is in it
+        (``learning.once_per_target``)."""
         if agent.rng.random() < self.lc.epsilon:  # drawn even at epsilon 0: one stream per seed
             return agent.skills[int(agent.rng.integers(len(agent.skills)))]
-        return self.choose(agent, state)
+        if len(skip) >= len(agent.skills):
+            skip = frozenset()
+        return self.choose(agent, state, skip)
 
-    def choose(self, agent: AgentView, state: str) -> str:
+    def choose(self, agent: AgentView, state: str, skip: AbstractSet[str]) -> str:
         raise NotImplementedError
+
+
+def _first(skills: Sequence[str], skip: AbstractSet[str]) -> str:
+    """The earliest skill not in ``skip`` (``skip`` never holds every skill)."""
+    return next(a for a in skills if a not in skip)
+
+
+def _best(row: np.ndarray, state: str, skills: Sequence[str], skip: AbstractSet[str]) -> str:
+    """argmax of ``row`` over the skills not in ``skip`` (eq. 8's tie rule)."""
+    if skip:
+        row = np.where([a in skip for a in skills], -np.inf, row)
+    return greedy({state: row}, state, skills)
 
 
 class RMaxExplorer(Explorer):
@@ -96,11 +116,11 @@ class RMaxExplorer(Explorer):
 
     reads_optimistic_q = True
 
-    def choose(self, agent: AgentView, state: str) -> str:
+    def choose(self, agent: AgentView, state: str, skip: AbstractSet[str]) -> str:
         lc = self.lc
         q = agent.Q_opt.get(state)
         if q is None:
-            return agent.skills[0]
+            return _first(agent.skills, skip)
         n = np.array([agent.model.count(state, a) for a in agent.skills], dtype=float)
         r_range = agent.r_hi - agent.r_lo
         if lc.bonus_kind == "ucb":
@@ -109,7 +129,7 @@ class RMaxExplorer(Explorer):
             bonus = lc.bonus * r_range * np.sqrt(np.log(n.sum() + 1.0) / (n + 1.0))
         else:
             bonus = np.where(n > 0, lc.bonus * agent.r_max / np.sqrt(np.maximum(n, 1.0)), 0.0)
-        return greedy({state: q + bonus}, state, agent.skills)
+        return _best(q + bonus, state, agent.skills, skip)
 
 
 class PosteriorExplorer(Explorer):
@@ -135,16 +155,16 @@ class PosteriorExplorer(Explorer):
         # once per episode, and when a state turns up that the draw does not know
         return (agent.episode_ended and self._key[1] != len(agent.model)) or state not in self._q
 
-    def choose(self, agent: AgentView, state: str) -> str:
+    def choose(self, agent: AgentView, state: str, skip: AbstractSet[str]) -> str:
         if self._stale(agent, state):
             self._draw(agent)
         q = self._q.get(state)
         if q is None:  # a state the model has never seen: every action is a prior draw
             if self.lc.posterior.untried == "optimistic":
-                return agent.skills[0]  # every action untried and equally optimistic
+                return _first(agent.skills, skip)  # every action untried, equally optimistic
             q = self._prior_row(agent)
             self._q[state] = q
-        return greedy({state: q}, state, agent.skills)
+        return _best(q, state, agent.skills, skip)
 
     def _rewards(self, agent: AgentView, n: np.ndarray, r_sum: np.ndarray) -> np.ndarray:
         lo, hi = agent.r_lo, agent.r_hi
@@ -226,13 +246,13 @@ class MBIEExplorer(Explorer):
         self._key: tuple[int, int] | None = None
         self._tables = TableCache()
 
-    def choose(self, agent: AgentView, state: str) -> str:
+    def choose(self, agent: AgentView, state: str, skip: AbstractSet[str]) -> str:
         key = (agent.split_version, len(agent.model))
         if key != self._key:
             self._plan(agent, key)
         if state not in self._q:
-            return agent.skills[0]
-        return greedy(self._q, state, agent.skills)
+            return _first(agent.skills, skip)
+        return _best(self._q[state], state, agent.skills, skip)
 
     def _plan(self, agent: AgentView, key: tuple[int, int]) -> None:
         t = self._tables.get(agent)

@@ -33,6 +33,7 @@ tasks:                               # each task as shipped and as its posterior
   - ../tasks/ablations/forage-proven.yaml         # ablation: the one default learner without provisional splits (split.provisional_alpha: 0)
   - ../tasks/ablations/forage-indecisive.yaml     # ablation: the one default learner without decisive reviews (split.decisive: false)
   - ../tasks/ablations/forage-counted.yaml        # ablation: the one default learner without greedy.unchanged (a return to an unchanged observation only counted)
+  - ../tasks/ablations/forage-retry.yaml          # ablation: the one default learner without once_per_target (a skill retried on the same object in an episode)
   - ../tasks/ablations/forage-red-memoryless.yaml # the same for forage-red
   - ../tasks/ablations/forage-circle-memoryless.yaml  # the same for forage-circle
 
@@ -42,6 +43,7 @@ reference:                           # every other task's 95% target is its best
   forage-proven: expert              # the same
   forage-indecisive: expert          # the same
   forage-counted: expert             # the same
+  forage-retry: expert               # the same
 
 expected_splits:                     # as paper.yaml: the split each task is built to need
   forage-red: {action: pick, kind: reinforcement, feature: color}            # the colour split by pick's reward
@@ -56,6 +58,7 @@ expected_splits:                     # as paper.yaml: the split each task is bui
   forage-proven: {action: goto, kind: value, feature: size}                  # the same
   forage-indecisive: {action: goto, kind: value, feature: size}              # the same
   forage-counted: {action: goto, kind: value, feature: size}                 # the same
+  forage-retry: {action: goto, kind: value, feature: size}                   # the same
   forage-red-memoryless: {action: pick, kind: reinforcement, feature: color} # as forage-red
   forage-circle-memoryless: {feature: shape}                                 # as forage-circle
 
