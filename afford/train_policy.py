@@ -53,6 +53,7 @@ from afford.runs import run_metadata, staged_run_dir
 from afford.seeds import LEARNER_STREAM, episode_rng, stream_rng
 from afford.tasks import TaskConfig, check_task
 from afford.worlds import kind_of
+from afford.worlds.base import target_of
 
 
 @dataclass
@@ -117,7 +118,7 @@ class _Explore:
             self.last = (self.cached[1], self.cached[2])
         else:
             self.last = self.agent.label(snapshot)
-        action = self.agent.act(self.last[0], getattr(snapshot, "target", None))
+        action = self.agent.act(self.last[0], target_of(snapshot))
         self.timer[0] += time.perf_counter() - t0
         return action
 

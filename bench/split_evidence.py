@@ -5,8 +5,8 @@ Run: python bench/split_evidence.py [--seeds N] [--experiences N] [--labelling 2
 
 The conditions are learned exactly as ``afford experiment`` learns them
 (:func:`afford.experiment.experiment_conditions`). For each seed the acquired representation is
-trained on ``--task`` (default ``forage``; shipped config, test ``paper``), and every look of the splitter's one-test
-search at a (state, action, value/reinforcement) candidate is recorded: experiences so far,
+trained on ``--task`` (default ``forage``; shipped config, test ``paper``), and every look of the
+splitter's one-test search at a (state, action, value/reinforcement) candidate is recorded: experiences so far,
 episodes begun, the candidate's experiences and units (one per episode and target object,
 docs/splitting.md) and how many units are in the smaller block.
 
@@ -56,8 +56,7 @@ def _one(job: tuple[int, str, int, str]
         looks.append({"experience": len(agent.exps), "episodes": agent.exps[-1].episode + 1,
                       "state": agent.src_labels[idx[0]], "action": agent.exps[idx[0]].action,
                       "n": len(idx), "units": len(share),
-                      "minority": int(round(min(k1, len(share) - k1))),
-                      "provisional": provisional})
+                      "minority": int(round(min(k1, len(share) - k1)))})
         got = paper(self, idx, y, provisional)
         looks[-1]["split"] = got is not None
         return got
@@ -65,8 +64,8 @@ def _one(job: tuple[int, str, int, str]
     Splitter._paper = spy  # type: ignore[method-assign]
     try:
         with tempfile.TemporaryDirectory() as d:
-            res = run_train_policy(load_world_config(WORLD), load_task(TASKS / f"{task}.yaml"), Path(d) / "r",
-                                   representation="acquired", conditions=Path(conditions),
+            res = run_train_policy(load_world_config(WORLD), load_task(TASKS / f"{task}.yaml"),
+                                   Path(d) / "r", representation="acquired", conditions=Path(conditions),
                                    experiences=n, seed=seed, progress=False,
                                    log_experiences=False)
     finally:

@@ -16,6 +16,7 @@ from afford.policy.model import Model
 from afford.policy.states import build_representation
 from afford.policy.value_iteration import value_iteration
 from afford.tasks import TaskConfig, load_task
+from afford.types import Experience
 from afford.worlds.foraging import KIND
 from afford.worlds.foraging.config import ForagingConfig
 
@@ -322,7 +323,6 @@ def _learned(agent: Agent) -> None:
 
 def _step(agent: Agent, state: str, action: str, dest: str, reward: float = 0.0,
           ended: bool = False) -> None:
-    from afford.types import Experience
     agent.add(Experience(episode=0, step=len(agent.exps), action=action, outcome="success",
                          degree=1.0, reward=reward, src=None, dest=None, t_start=0.0, t_end=0.0,
                          terminated=ended, truncated=False, src_state=state, dest_state=dest),

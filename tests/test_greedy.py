@@ -25,13 +25,18 @@ def _agent(rows: list[tuple[int, int, str, str, str]], skills: tuple[str, ...] =
     """An agent that learned from ``rows`` (episode, step, skill, source, destination); a
     destination ``end`` ends the episode with reward 1."""
     agent = Agent(_Labels(), TaskConfig(), np.random.default_rng(0), skills)
+    _learn(agent, rows)
+    return agent
+
+
+def _learn(agent: Agent, rows: list[tuple[int, int, str, str, str]]) -> None:
+    """``agent`` learns from ``rows`` as :func:`_agent`'s do, then plans."""
     for ep, st, a, s, d in rows:
         agent.add(Experience(episode=ep, step=st, action=a, outcome="success", degree=1.0,
                              reward=float(d == "end"), src=s, dest=d, t_start=0.0, t_end=0.0,
                              terminated=d == "end", truncated=False, src_state=s, dest_state=d),
                   None, None)
     agent.plan()
-    return agent
 
 
 def test_episode_memory_counts_this_episode_s_unchanged_states_as_experiences() -> None:
@@ -227,12 +232,7 @@ def test_the_backup_terms_decide_reads_are_of_the_agent_as_it_is_now() -> None:
     context = (("grab", 1),)
     assert decide(agent, "loops", "s", context) == "look"
     assert agent.greedy_backups("s") == ((1, 1.0, 0.0, 0), (1, 1.0, 0.0, 0))
-    for ep, st, a, s, d in more:  # look now stays in s 3 times in 4
-        agent.add(Experience(episode=ep, step=st, action=a, outcome="success", degree=1.0,
-                             reward=0.0, src=s, dest=d, t_start=0.0, t_end=0.0,
-                             terminated=False, truncated=False, src_state=s, dest_state=d),
-                  None, None)
-    agent.plan()
+    _learn(agent, more)  # look now stays in s 3 times in 4
     fresh = _agent(first + more, ("look", "grab"))
     assert agent.greedy_backups("s") == fresh.greedy_backups("s") == ((4, 1.0, 0.0, 3),
                                                                       (1, 1.0, 0.0, 0))

@@ -17,6 +17,7 @@ import numpy as np
 
 from afford.errors import AffordError
 from afford.planning.symbols import Vocabulary
+from afford.worlds.base import target_of
 
 
 @dataclass
@@ -62,7 +63,7 @@ def read_rows(log: Path, vocabulary: Vocabulary) -> Rows:
             rew.append(e.reward)
             src.append(e.src)
             dest.append(e.dest)
-            target.append(getattr(e.src, "target", None))
+            target.append(target_of(e.src))
     if not ep:
         raise AffordError(f"{log}: no experiences")
     dim = vocabulary.conditions.language.space.dim

@@ -56,6 +56,7 @@ from afford.policy.splitting import (
 )
 from afford.policy.states import AcquiredRepresentation
 from afford.policy.value_iteration import policy
+from afford.worlds.base import target_of
 
 
 @dataclass
@@ -209,7 +210,7 @@ class Splitter:
         out = np.empty(len(idx), dtype=np.int64)
         for j, i in enumerate(idx):
             e = self.agent.exps[i]
-            target = getattr(e.src, "target", None)
+            target = target_of(e.src)
             key = (e.episode, target) if target is not None else ("exp", i)
             out[j] = first.setdefault(key, len(first))
         return out

@@ -49,6 +49,14 @@ class Snapshot(Protocol):
         """The JSON form logged to MCAP (decoded again by ``WorldKind.snapshot_from_dict``)."""
 
 
+def target_of(snapshot: Any) -> Any:
+    """The object a snapshot's features describe: its optional ``target`` attribute (a
+    hashable id), or None when it has none. The split test counts one unit per episode and
+    target, and the explorer takes a skill once per state and target in an episode
+    (docs/worlds.md, *Snapshots*)."""
+    return getattr(snapshot, "target", None)
+
+
 @dataclass(frozen=True)
 class Event:
     """Something a skill did to an object, for task rewards and replay.
