@@ -8,6 +8,7 @@ experiences whose value or reward depends on a property the base states do not s
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -834,3 +835,88 @@ def test_pooled_split_leaves_states_below_a_provisional_split_alone(
     assert learner.splitter._pooled_split(14, held=(near,)) is None  # one state left: no pool
     assert learner.splits == []
     assert learner.splitter._pooled_split(14) is not None and len(learner.splits) == 2
+
+
+@pytest.mark.parametrize("evidence", [True, False])
+def test_pooled_split_counts_states_where_the_action_always_succeeded(
+        rep: AcquiredRepresentation, evidence: bool) -> None:
+    """pick pays +1 for red in NEAR, 7 experiences (fewer than min_experiences, and one state:
+    no pool of mixed states). Holding something, every pick succeeded on a red object and paid:
+    a state with nothing to split, but evidence for the colour symbol, so the pooled test takes
+    its experiences and splits NEAR alone. A state where pick failed (its outcome indicator)
+    stays out of the pool: the vocabulary already says why it paid nothing there. Without
+    ``split.pooled_evidence`` NEAR is alone and nothing is split."""
+    task = TrainConfig(rewards=[{"event": "picked", "color": "red", "reward": 1.0}])
+    task.learning.split.pooled_evidence = evidence
+    learner = Learner(rep, task, np.random.default_rng(3))
+    ep = 0
+    for c in ["red", "green", "red", "blue", "yellow", "red", "green"]:
+        feed(learner, exp(ep, 0, "pick", float(c == "red"), snap(200.0, 50.0, c),
+                          snap(None, holding=True, color=c), terminated=True))
+        ep += 1
+    for _ in range(5):
+        feed(learner, exp(ep, 0, "pick", 1.0, snap(200.0, 50.0, "red", holding=True),
+                          snap(None, holding=True, color="red"), terminated=True))
+        ep += 1
+    far = snap(200.0, 1000.0, "red")
+    for _ in range(4):
+        failed = dataclasses.replace(exp(ep, 0, "pick", 0.0, far, far), outcome="failure")
+        feed(learner, failed)
+        ep += 1
+    learner.plan()
+    near, near_holding = rep.label(snap(200, 50)), rep.label(snap(200, 50, holding=True))
+    assert learner.splitter is not None
+    mixed, succeeded = learner.splitter._pool()
+    if not evidence:
+        assert mixed["pick"] == [near] and succeeded == {}
+        assert learner.search_split(len(learner.exps)) is None and learner.splits == []
+        return
+    assert mixed["pick"] == [near] and succeeded["pick"] == [near_holding]
+    assert rep.label(far) not in succeeded["pick"]
+    rec = learner.search_split(len(learner.exps))
+    assert rec is not None and rec.pooled == (near,) and "red" in rec.rule, rec
+    assert [r.state for r in learner.splits] == [near]  # the evidence state is not split
+    assert rep.label(snap(200, 50, "red")) == f"{near}:1"
+    assert rep.label(snap(200, 50, "red", holding=True)) == near_holding
+
+
+@pytest.mark.parametrize("then", ["confirmed", "merged"])
+def test_a_provisional_pooled_split_is_confirmed_or_merged_back_together(
+        rep: AcquiredRepresentation, then: str) -> None:
+    """The pooled test (two aliased states, 4 picks each, 3 of the 8 red: p >= 2 / C(8, 3) =
+    0.036) is short of alpha but within ``provisional_alpha``: both states are split
+    provisionally, as one split. Picks that keep the colour rule confirm both; picks where red no
+    longer pays merge both back."""
+    task = TrainConfig(rewards=[{"event": "picked", "color": "red", "reward": 1.0}])
+    task.learning.split.provisional_alpha = 0.1
+    learner = Learner(rep, task, np.random.default_rng(3))
+    ep = 0
+
+    def picks(near: list[str], holding_one: list[str], red_pays: bool = True) -> None:
+        nonlocal ep
+        for holding, colors in ((False, near), (True, holding_one)):
+            for c in colors:
+                feed(learner, exp(ep, 0, "pick", float(c == "red" and red_pays),
+                                  snap(200.0, 50.0, c, holding=holding),
+                                  snap(None, holding=True, color=c), terminated=True))
+                ep += 1
+        learner.plan()
+
+    picks(["red", "green", "red", "blue"], ["red", "green", "yellow", "blue"])
+    rec = learner.search_split(len(learner.exps))
+    assert rec is not None and rec.pooled and rec.provisional and len(learner.splits) == 2
+    assert rec.p_value is not None and 0.01 < rec.p_value <= 0.1
+    assert all(r.provisional for r in learner.splits)
+    assert learner.splitter is not None
+    if then == "confirmed":
+        picks(["red", "green", "red"], ["red", "blue", "red"])
+        assert not learner.splitter.review_provisional(len(learner.exps))
+        assert len(learner.splits) == 2
+        assert all(not r.provisional and r.confirmed == len(learner.exps) for r in learner.splits)
+        return
+    picks(["red", "red", "green"], ["red", "red", "blue"], red_pays=False)
+    assert learner.splitter.review_provisional(len(learner.exps))
+    assert learner.splits == [] and rep.splits == []
+    assert [r.merged_by for r in learner.splitter.merged] == ["evidence"] * 2
+    near = rep.label(snap(200, 50))
+    assert rep.label(snap(200, 50, "red")) == near

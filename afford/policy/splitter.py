@@ -22,8 +22,9 @@ docs/splitting.md compares them):
 If a classifier passes, s is split into ``s:0`` / ``s:1`` by it, the agent relabels every
 experience and re-plans. As E_{a,s} grows, the rule of each split is refit on all its
 experiences. When no state has a split of its own, ``split.pooled`` tests an action's reward
-experiences pooled over the states where it both paid and did not, and splits each of them by
-the one symbol (:meth:`Splitter._pooled_split`). With ``split.provisional_alpha`` a covered
+experiences pooled over the states where it both paid and did not (with, as evidence, those
+where it always succeeded and paid the same: ``split.pooled_evidence``), and splits each of the
+mixed ones by the one symbol (:meth:`Splitter._pooled_split`). With ``split.provisional_alpha`` a covered
 symbol short of significance is split provisionally, tested again as its parent's experiences
 grow, and confirmed or merged back (:meth:`Splitter.review_provisional`). With
 ``split.decisive`` a split no greedy action depends on is merged back
@@ -128,6 +129,8 @@ class Splitter:
         self._fitted: dict[int, int] = {}  # split index -> |E| when its classifier was fitted
         self._checked: dict[str, int] = {}  # provisional split's state -> |E| when last tested
         self._decided: dict[str, int] = {}  # split's state -> |E| when its decisions were reviewed
+        #: action -> its pooled experiences when a provisional pooled split was merged back
+        self._pool_merged: dict[str, int] = {}
         #: (s, a, kind) of splits merged back by decision: split again only if it decides
         self._indecisive: set[tuple[str, str, str]] = set()
 
@@ -335,7 +338,7 @@ class Splitter:
                     best = cand
         if best is None:
             if sc.pooled and sc.test == "paper":
-                return self._pooled_split(n, held)
+                return self._pooled_split(n, held, provisional)
             return None
         rec = best.rec
         if (rec.state, rec.action, rec.kind) in self._indecisive and \
@@ -351,43 +354,64 @@ class Splitter:
         self.agent.resplit((rec.state,))
         return rec
 
-    def _pooled_split(self, n: int, held: tuple[str, ...] = ()) -> SplitRecord | None:
-        """One symbol for every state where an action's reward is mixed (``split.pooled``).
-
-        When no state has a split of its own, the reward experiences (eq. 14) of action a are
-        pooled over every state where a has both paid and not paid: the same symbol (the
-        object in front is a ball, say) often tells the outcomes apart in each of the states
-        the vocabulary aliases, and each holds too few experiences for the test alone (in
-        Fetch a pickup ends the episode, so 300 experiences give each of the four "object in
-        front" states 4-6 pickups). The pooled experiences pass the same test as one state's
-        (bipartition, one-test symbol over units, permutation test); then every such state
-        whose own experiences the symbol covers (``coverage``, both blocks present) is split
-        by it, one record each. Returns the first record. (Test ``paper`` only: the grouped
-        test's ablations keep the rule before.) The states below a provisional split
-        (``held``) stay out until it is confirmed.
-        """
-        sc = self.agent.task.learning.split
-        by_action: dict[str, list[str]] = {}
+    def _pool(self, held: tuple[str, ...] = ()
+              ) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+        """Per action, the states whose reward experiences :meth:`_pooled_split` pools: those
+        where its reward is mixed (split candidates), and those where it always succeeded with
+        one reward (evidence only: one block, nothing to split). States below ``held``
+        (a provisional split's children) stay out."""
+        eps = self.agent.task.learning.split.epsilon
+        mixed: dict[str, list[str]] = {}
+        succeeded: dict[str, list[str]] = {}
         for (s, a), idx in sorted(self.agent.pair_index.items()):
             if held and s.startswith(held):
                 continue
             r = [self.agent.exps[i].reward for i in idx]
-            if max(r) - min(r) > sc.epsilon:
-                by_action.setdefault(a, []).append(s)
+            if max(r) - min(r) > eps:
+                mixed.setdefault(a, []).append(s)
+            elif self.agent.task.learning.split.pooled_evidence and \
+                    all(self.agent.exps[i].outcome == "success" for i in idx):
+                succeeded.setdefault(a, []).append(s)
+        return mixed, succeeded
+
+    def _pooled_split(self, n: int, held: tuple[str, ...] = (), provisional: bool = False
+                      ) -> SplitRecord | None:
+        """One symbol for every state where an action's reward is mixed (``split.pooled``).
+
+        When no state has a split of its own, the reward experiences (eq. 14) of action a are
+        pooled over every state where a has both paid and not paid, and every state where a
+        always succeeded (its outcome indicator) with one reward: the same symbol (the object
+        in front is a ball, say) often tells the rewards apart in each of the states the
+        vocabulary aliases, and each holds too few experiences for the test alone (in Fetch a
+        pickup ends the episode, so 300 experiences give each of the four "object in front"
+        states 4-6 pickups). A state where a always succeeded and always paid the same is
+        evidence for the symbol (every ball picked paid) though it has nothing to split; a state
+        where a failed is left out, since the vocabulary already says why it did not pay there.
+        The pooled experiences pass the same test as one state's (bipartition, one-test symbol
+        over units, permutation test; with ``provisional``, ``split.provisional_alpha`` as for
+        one state's); then every mixed state whose own experiences the symbol covers
+        (``coverage``, both blocks present) is split by it, one record each. Returns the first
+        record. (Test ``paper`` only: the grouped test's ablations keep the rule before.) The
+        states below a provisional split (``held``) stay out until it is confirmed.
+        """
+        sc = self.agent.task.learning.split
         best: tuple[tuple[float, ...], str, list[str], RuleList, float, float, int] | None = None
-        for a, states in sorted(by_action.items()):
-            if len(states) < 2:
+        mixed, succeeded = self._pool(held)
+        for a, states in sorted(mixed.items()):
+            evidence = succeeded.get(a, [])
+            if len(states) + len(evidence) < 2:
                 continue  # one state: its own test already ran
-            idx = sorted(i for s in states for i in self.agent.pair_index[(s, a)])
-            key = ("*" + ",".join(states), a, "reinforcement")
-            if len(idx) < sc.min_experiences or not self._due(key, len(idx), idx):
+            idx = sorted(i for s in states + evidence for i in self.agent.pair_index[(s, a)])
+            key = ("*" + ",".join(states + evidence), a, "reinforcement")
+            if len(idx) < sc.min_experiences or not self._due(key, len(idx), idx) or \
+                    len(idx) < self._pool_merged.get(a, 0) * sc.retry_growth:
                 continue
             self._examined[key] = (len(idx), {}, False)
             blocks = self._blocks("reinforcement", idx)
             if blocks is None:
                 continue
             bp, y = blocks
-            got = self._paper(idx, y)
+            got = self._paper(idx, y, provisional)
             if got is None:
                 continue
             rl, coverage, p_value, units = got
@@ -425,9 +449,11 @@ class Splitter:
                 state=s, action=a, kind="reinforcement", rule="; ".join(rl.lines()),
                 coverage=coverage, experience=n, children=(f"{s}:0", f"{s}:1"),
                 sizes=(len(ids) - n1, n1), rule_data=rl.to_dict(), p_value=p_value, units=units,
-                pooled=tuple(covered)))
+                pooled=tuple(covered), provisional=p_value > sc.alpha))
             self._fitted[len(self.splits) - 1] = together  # refit on all of them (_parent_count)
             self._decided[s] = len(ids)
+            if p_value > sc.alpha:
+                self._checked[s] = together
         self._examined.clear()
         self.agent.resplit(tuple(covered))
         return self.splits[-len(covered)]
@@ -451,16 +477,32 @@ class Splitter:
             count = self._parent_count(rec)
             if count < self._checked[rec.state] * sc.retry_growth:
                 continue
-            self._checked[rec.state] = count
+            group = [j for j, r in enumerate(self.splits)
+                     if r.provisional and (j == i or (rec.pooled and r.pooled == rec.pooled))]
+            for j in group:
+                self._checked[self.splits[j].state] = count
             idx = self._parent_experiences(rec)
+            if rec.pooled:  # the pooled test's evidence states as they are now
+                below = tuple(s + ":" for s in rec.pooled)
+                idx = sorted(idx + [k for s in self._pool()[1].get(rec.action, [])
+                                    if not s.startswith(below)
+                                    for k in self.agent.pair_index[(s, rec.action)]])
             blocks = self._blocks(rec.kind, idx)
             got = self._paper(idx, blocks[1], provisional=True) if blocks is not None else None
             if got is not None:
-                rec.p_value, rec.units = got[2], got[3]
-                if got[2] <= sc.alpha:
-                    rec.provisional, rec.confirmed = False, n
+                for j in group:
+                    r = self.splits[j]
+                    r.p_value, r.units = got[2], got[3]
+                    if got[2] <= sc.alpha:
+                        r.provisional, r.confirmed = False, n
                 continue
-            self._merge(i, n, count, "evidence")
+            keys = [(self.splits[j].state, rec.action, rec.kind) for j in group]
+            for j in reversed(group):  # a pooled split is merged back as it was made: together
+                self._merge(j, n, count, "evidence")
+            for key in keys:
+                self._examined[key] = (count, {}, False)
+            if rec.pooled:
+                self._pool_merged[rec.action] = len(idx)
             return True  # one provisional split at a time (search_split)
         return False
 
