@@ -842,10 +842,11 @@ def test_pooled_split_counts_states_where_the_action_always_succeeded(
         rep: AcquiredRepresentation, evidence: bool) -> None:
     """pick pays +1 for red in NEAR, 7 experiences (fewer than min_experiences, and one state:
     no pool of mixed states). Holding something, every pick succeeded on a red object and paid:
-    a state with nothing to split, but evidence for the colour symbol, so the pooled test takes
-    its experiences and splits NEAR alone. A state where pick failed (its outcome indicator)
-    stays out of the pool: the vocabulary already says why it paid nothing there. Without
-    ``split.pooled_evidence`` NEAR is alone and nothing is split."""
+    evidence for the colour symbol, so the pooled test takes its experiences and splits NEAR,
+    and the evidence state too (the symbol predicts all of its picks), whose non-red child
+    starts empty. A state where pick failed (its outcome indicator) stays out of the pool: the
+    vocabulary already says why it paid nothing there. Without ``split.pooled_evidence`` NEAR is
+    alone and nothing is split."""
     task = TrainConfig(rewards=[{"event": "picked", "color": "red", "reward": 1.0}])
     task.learning.split.pooled_evidence = evidence
     learner = Learner(rep, task, np.random.default_rng(3))
@@ -874,10 +875,13 @@ def test_pooled_split_counts_states_where_the_action_always_succeeded(
     assert mixed["pick"] == [near] and succeeded["pick"] == [near_holding]
     assert rep.label(far) not in succeeded["pick"]
     rec = learner.search_split(len(learner.exps))
-    assert rec is not None and rec.pooled == (near,) and "red" in rec.rule, rec
-    assert [r.state for r in learner.splits] == [near]  # the evidence state is not split
+    assert rec is not None and rec.pooled == (near, near_holding) and "red" in rec.rule, rec
+    assert [r.state for r in learner.splits] == [near, near_holding]
+    assert learner.splits[1].sizes == (0, 5)  # the evidence state's non-red child is empty
     assert rep.label(snap(200, 50, "red")) == f"{near}:1"
-    assert rep.label(snap(200, 50, "red", holding=True)) == near_holding
+    assert rep.label(snap(200, 50, "red", holding=True)) == f"{near_holding}:1"
+    assert rep.label(snap(200, 50, "blue", holding=True)) == f"{near_holding}:0"
+    assert rep.label(far) == rep.label(snap(200.0, 1000.0, "blue"))  # the failed state: not split
 
 
 @pytest.mark.parametrize("then", ["confirmed", "merged"])

@@ -60,8 +60,9 @@ class SplitConfig(StrictModel):
                          "paid and did not, and split each state the symbol covers "
                          "(afford.policy.splitter; test paper only)")
     pooled_evidence: bool = Field(True, description="pooled: also pool, as evidence, the states "
-                                  "where the action always succeeded and always paid the same "
-                                  "(they are not split themselves); false: mixed states only")
+                                  "where the action always succeeded and always paid the same, "
+                                  "and split each the symbol predicts all of; false: mixed "
+                                  "states only")
     decisive: bool = Field(True, description="merge back a split once the greedy policy "
                            "(eq. 8) with it merged is the same in every state (both children "
                            "act as the parent would), reviewed as its parent's experiences grow "

@@ -385,13 +385,15 @@ class Splitter:
         vocabulary aliases, and each holds too few experiences for the test alone (in Fetch a
         pickup ends the episode, so 300 experiences give each of the four "object in front"
         states 4-6 pickups). A state where a always succeeded and always paid the same is
-        evidence for the symbol (every ball picked paid) though it has nothing to split; a state
-        where a failed is left out, since the vocabulary already says why it did not pay there.
-        The pooled experiences pass the same test as one state's (bipartition, one-test symbol
-        over units, permutation test; with ``provisional``, ``split.provisional_alpha`` as for
-        one state's); then every mixed state whose own experiences the symbol covers
-        (``coverage``, both blocks present) is split by it, one record each. Returns the first
-        record. (Test ``paper`` only: the grouped test's ablations keep the rule before.) The
+        evidence for the symbol (every ball picked paid); a state where a failed is left out,
+        since the vocabulary already says why it did not pay there. The pooled experiences pass
+        the same test as one state's (bipartition, one-test symbol over units, permutation test;
+        with ``provisional``, ``split.provisional_alpha`` as for one state's); then every mixed
+        state whose own experiences the symbol covers (``coverage``, both blocks present), and
+        every evidence state whose experiences it predicts all of (their one block), is split
+        by it, one record each: an evidence state's other child starts empty, so what it saw
+        (two keys picked in front, say) no longer stands for what it has not (a ball). Returns
+        the first record. (Test ``paper`` only: the grouped test's ablations keep the rule before.) The
         states below a provisional split (``held``) stay out until it is confirmed.
         """
         sc = self.agent.task.learning.split
@@ -417,13 +419,16 @@ class Splitter:
             rl, coverage, p_value, units = got
             pos = {i: j for j, i in enumerate(idx)}
             covered = []
-            for s in states:
+            for s in states + evidence:
                 ids = self.agent.pair_index[(s, a)]
                 ys = y[[pos[i] for i in ids]]
                 pred = np.asarray(rl.predict(self.agent.X_src[ids])).astype(np.int64)
-                if ys.min() == ys.max() or pred.min() == pred.max():
+                if s in evidence:  # one block: split where the symbol predicts all of it
+                    if not np.array_equal(pred, ys):
+                        continue
+                elif ys.min() == ys.max() or pred.min() == pred.max():
                     continue
-                if _unit_coverage(pred, ys, self._units_of(ids)) < sc.coverage:
+                elif _unit_coverage(pred, ys, self._units_of(ids)) < sc.coverage:
                     continue
                 if (s, a, "reinforcement") in self._indecisive and \
                         not self._split_decides(s, rl):

@@ -22,4 +22,4 @@ evaluation:                    # Figure 4: greedy policy on fixed episodes that 
   seed: 1000000                # base seed of the evaluation layouts (distinct from training seeds)
 
 learning:                      # how the agent learns is the one default, configs/learner.yaml; a task sets only its budget
-  experiences: 300             # task experiences per run; with the one default learner (pooled reward splits with evidence states) 13 of 16 seeds end at 0.79-0.91 success on 100 layouts, the rest without the ball split (docs/minigrid.md, "One learner")
+  experiences: 300             # task experiences per run; with the one default learner (pooled reward splits with evidence states) 14 of 16 seeds end at 0.88-0.91 success on 100 layouts, the rest without the ball split (docs/minigrid.md, "One learner")
