@@ -501,28 +501,26 @@ class Splitter:
                     if got[2] <= sc.alpha:
                         r.provisional, r.confirmed = False, n
                 continue
-            keys = [(self.splits[j].state, rec.action, rec.kind) for j in group]
-            for j in reversed(group):  # a pooled split is merged back as it was made: together
-                self._merge(j, n, count, "evidence")
-            for key in keys:
-                self._examined[key] = (count, {}, False)
+            self._merge(group, n, count, "evidence")  # a pooled split: all of it, as it was made
             if rec.pooled:
                 self._pool_merged[rec.action] = len(idx)
             return True  # one provisional split at a time (search_split)
         return False
 
-    def _merge(self, i: int, n: int, count: int, by: str) -> None:
-        """Merge split ``i`` back (its children are leaves): remove it, relabel every
-        experience; its (s, a, kind) is examined again only after it grew once more."""
-        rec = self.splits[i]
-        self.rep.remove_split(i)
-        del self.splits[i]
-        self._fitted = {j - (j > i): c for j, c in self._fitted.items() if j != i}
-        rec.provisional, rec.merged, rec.merged_by = False, n, by
-        self.merged.append(rec)
+    def _merge(self, group: list[int], n: int, count: int, by: str) -> None:
+        """Merge splits ``group`` back (their children are leaves): remove them, relabel every
+        experience once; each (s, a, kind) is examined again only after it grew once more."""
+        recs = [self.splits[i] for i in group]
+        for i in sorted(group, reverse=True):
+            self.rep.remove_split(i)
+            del self.splits[i]
+            self._fitted = {j - (j > i): c for j, c in self._fitted.items() if j != i}
         self._examined.clear()
-        self._examined[(rec.state, rec.action, rec.kind)] = (count, {}, False)
-        self.agent.resplit((rec.state,))
+        for rec in reversed(recs):  # in the order the one-at-a-time merges appended them
+            rec.provisional, rec.merged, rec.merged_by = False, n, by
+            self.merged.append(rec)
+            self._examined[(rec.state, rec.action, rec.kind)] = (count, {}, False)
+        self.agent.resplit(tuple(rec.state for rec in recs))
 
     # -- decisions (split.decisive) ---------------------------------------------------------
     def review_decisions(self, n: int) -> bool:
@@ -555,7 +553,7 @@ class Splitter:
             if not _same_policy(now, without, merged):
                 continue
             self._indecisive.add((rec.state, rec.action, rec.kind))
-            self._merge(i, n, count, "decision")
+            self._merge([i], n, count, "decision")
             return True  # one merge per look: the policies change with it
         return False
 
